@@ -1,0 +1,1 @@
+"""MaLTESE experiments: Hydra entry points, dataset definitions, MLflow tracking and analysis."""

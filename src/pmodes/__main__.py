@@ -1,0 +1,5 @@
+"""``python -m pmodes ...``: see :mod:`pmodes.cli`."""
+
+from pmodes.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""MaLTESE surrogate models: one sklearn-style interface for the DNN and the classical regressors. No hydra, no mlflow."""
