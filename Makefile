@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 run: $(STAMP)
-	$(PY) -m pmodes cycle --rpm 2000 --load 0.5
+	$(PY) -m pmodes cycle --rpm 2000 --inlet-pressure-kpa 50
 
 test: $(STAMP)
 	$(PY) -m pytest -m "not slow" -q

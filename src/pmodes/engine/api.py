@@ -1,0 +1,285 @@
+"""Batch API of the engine core: arrays in (one element per operating point), arrays out (one per output).
+
+Validation happens here, before any computation; the kernels in :mod:`pmodes.engine.cycle` never raise.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pmodes.engine import cycle
+from pmodes.engine.geometry import SI_2L_4CYL_PFI, EngineGeometry
+from pmodes.engine.mixture import check_common_midpoint
+from pmodes.thermo.fuel import ISO_OCTANE, Fuel
+from pmodes.thermo.species import DRY_AIR_MOLE_FRACTIONS, MOLAR_MASS_KG_PER_MOL, species_table
+
+OUTPUT_FIELDS = tuple(name for name in cycle.OUTPUT_FIELDS if name != "status")
+PHI_MIN = 0.3
+PHI_MAX = 2.0
+STANDARD_PRESSURE_PA = 101325.0
+# Metghalchi-Keck flame-speed constants per fuel (phi_m, B_m [m/s], B_phi [m/s]); Heywood Table 9.3.
+FLAME_SPEED_CONSTANTS = {
+    "iso-octane": (1.13, 0.263, -0.847),
+    "gasoline": (1.13, 0.276, -0.780),
+    "ethanol": (1.11, 0.369, -1.405),  # methanol constants (closest alcohol in Metghalchi & Keck)
+}
+DEFAULT_FLAME_SPEED = FLAME_SPEED_CONSTANTS["gasoline"]
+INTAKE_HEATING_K = 15.0  # charge heating by ports and valves (physics.md §2: 10-25 K)
+PORT_NTU_RATED = 0.12  # exhaust-port heat-exchanger NTU at rated flow
+PORT_WALL_TEMPERATURE_K = 450.0
+RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (physics.md §12: 20-35 kPa)
+
+
+class SimulationError(RuntimeError):
+    """An operating point could not be simulated (the kernel reported a non-converged state)."""
+
+
+def dry_air_molar_mass_kg_per_mol() -> float:
+    return float(np.dot(DRY_AIR_MOLE_FRACTIONS, MOLAR_MASS_KG_PER_MOL))
+
+
+def rated_exhaust_flow_kg_per_s(engine: EngineGeometry, fuel: Fuel) -> float:
+    """Exhaust mass flow at rated speed, wide open throttle (eta_v = 0.9, 1 atm, 298 K, stoichiometric)."""
+    rho_air = STANDARD_PRESSURE_PA * dry_air_molar_mass_kg_per_mol() / (8.314462618 * 298.15)
+    air = 0.9 * rho_air * engine.displacement_l * 1e-3 * engine.rated_speed_rpm / 120.0
+    return air * (1.0 + 1.0 / fuel.stoichiometric_afr())
+
+
+def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_OCTANE, *, step_deg: float = 1.0,
+                      n_slices: int = 8, chemistry_substeps: int = 2) -> np.ndarray:
+    """The PARAM_FIELDS vector of one engine and fuel (typed parameters for the kernels)."""
+    if not (0.05 <= step_deg <= 5.0):
+        raise ValueError(f"step_deg must be within 0.05-5 deg, got {step_deg!r}")
+    if not (1 <= int(n_slices) <= 64):
+        raise ValueError(f"n_slices must be within 1-64, got {n_slices!r}")
+    phi_m, b_m, b_phi = FLAME_SPEED_CONSTANTS.get(fuel.name, DEFAULT_FLAME_SPEED)
+    rated_flow = rated_exhaust_flow_kg_per_s(engine, fuel)
+    k_bp = RATED_BACK_PRESSURE_PA * STANDARD_PRESSURE_PA / (rated_flow**2 * 1150.0)
+    values = {
+        "bore_m": engine.bore_m,
+        "stroke_m": engine.stroke_m,
+        "connecting_rod_m": engine.connecting_rod_m,
+        "head_area_factor": engine.head_area_factor,
+        "crevice_volume_fraction": engine.crevice_volume_fraction,
+        "ivc_deg_atdc": engine.ivc_deg_atdc,
+        "evo_deg_atdc": engine.evo_deg_atdc,
+        "n_cylinders": float(engine.n_cylinders),
+        "fuel_molar_mass_kg_per_mol": fuel.molar_mass_kg_per_mol,
+        "fuel_lhv_j_per_kg": fuel.lhv_J_per_kg,
+        "stoichiometric_afr": fuel.stoichiometric_afr(),
+        "fuel_c": fuel.C,
+        "fuel_h": fuel.H,
+        "fuel_o": fuel.O,
+        "fuel_n": fuel.N,
+        "flame_phi_m": phi_m,
+        "flame_b_m_m_per_s": b_m,
+        "flame_b_phi_m_per_s": b_phi,
+        "intake_heating_k": INTAKE_HEATING_K,
+        "back_pressure_coefficient": k_bp,
+        "rated_exhaust_flow_kg_per_s": rated_flow,
+        "port_ntu_rated": PORT_NTU_RATED,
+        "port_wall_temperature_k": PORT_WALL_TEMPERATURE_K,
+        "step_deg": float(step_deg),
+        "n_slices": float(int(n_slices)),
+        "chemistry_substeps": float(int(chemistry_substeps)),
+    }
+    return np.array([values[name] for name in cycle.PARAM_FIELDS], dtype=np.float64)
+
+
+def fuel_table(fuel: Fuel) -> np.ndarray:
+    table = np.ascontiguousarray(species_table(fuel), dtype=np.float64)
+    check_common_midpoint(table)
+    return table
+
+
+def air_mass_for_inlet_pressure(engine: EngineGeometry, inlet_pressure_pa, inlet_temperature_k=298.15,
+                                volumetric_efficiency=0.9):
+    """Trapped dry-air mass per cylinder per cycle [kg]: eta_v rho_in V_d (physics.md §2)."""
+    rho = np.asarray(inlet_pressure_pa, dtype=float) * dry_air_molar_mass_kg_per_mol() / (
+        8.314462618 * np.asarray(inlet_temperature_k, dtype=float)
+    )
+    return volumetric_efficiency * rho * engine.displacement_per_cylinder_m3
+
+
+def _validate(name: str, values: np.ndarray, *, lower=None, lower_inclusive=True, upper=None, allowed: str):
+    bad = ~np.isfinite(values)
+    if lower is not None:
+        bad |= (values < lower) if lower_inclusive else (values <= lower)
+    if upper is not None:
+        bad |= values > upper
+    if bad.any():
+        index = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"{name}[{index}] = {values[index]!r} is not allowed: {allowed}")
+
+
+def build_inputs(n_points=None, **fields) -> np.ndarray:
+    """Broadcast the named per-point inputs to an (n, N_INPUTS) array and validate every field."""
+    arrays = {}
+    for name in cycle.INPUT_FIELDS:
+        if name not in fields:
+            raise TypeError(f"missing input field {name!r}")
+        arrays[name] = np.atleast_1d(np.asarray(fields[name], dtype=np.float64))
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
+    except ValueError as exc:
+        sizes = {k: v.shape for k, v in arrays.items()}
+        raise ValueError(f"input arrays do not broadcast to one batch: {sizes}") from exc
+    if len(shape) != 1:
+        raise ValueError(f"inputs must be scalars or 1-D arrays, got batch shape {shape}")
+    stacked = np.empty((shape[0], cycle.N_INPUTS))
+    for i, name in enumerate(cycle.INPUT_FIELDS):
+        stacked[:, i] = np.broadcast_to(arrays[name], shape)
+    col = {name: stacked[:, i] for i, name in enumerate(cycle.INPUT_FIELDS)}
+    _validate("rpm", col["rpm"], lower=0.0, lower_inclusive=False, upper=12000.0, allowed="0 < rpm <= 12000")
+    _validate("air_mass_kg", col["air_mass_kg"], lower=0.0, lower_inclusive=False, allowed="a positive mass")
+    _validate("fuel_mass_kg", col["fuel_mass_kg"], lower=0.0, allowed="a mass >= 0 (0 = motoring)")
+    _validate("specific_humidity_kg_per_kg", col["specific_humidity_kg_per_kg"], lower=0.0, upper=0.1,
+              allowed="0 <= humidity <= 0.1 kg water per kg dry air")
+    _validate("residual_fraction", col["residual_fraction"], lower=0.0, upper=0.5, allowed="0 <= fraction <= 0.5")
+    _validate("inlet_pressure_pa", col["inlet_pressure_pa"], lower=5.0e3, upper=5.0e5, allowed="5 kPa-500 kPa")
+    _validate("inlet_temperature_k", col["inlet_temperature_k"], lower=200.0, upper=450.0, allowed="200-450 K")
+    _validate("spark_advance_deg_btdc", col["spark_advance_deg_btdc"], lower=-30.0, upper=70.0,
+              allowed="-30 to 70 deg BTDC")
+    _validate("compression_ratio", col["compression_ratio"], lower=1.0, lower_inclusive=False, upper=25.0,
+              allowed="1 < compression ratio <= 25")
+    _validate("wall_temperature_k", col["wall_temperature_k"], lower=250.0, upper=700.0, allowed="250-700 K")
+    _validate("residual_temperature_k", col["residual_temperature_k"], lower=250.0, upper=1800.0,
+              allowed="250-1800 K")
+    _validate("ambient_pressure_pa", col["ambient_pressure_pa"], lower=3.0e4, upper=1.2e5, allowed="30-120 kPa")
+    return stacked
+
+
+def _validate_phi(inputs: np.ndarray, fuel: Fuel) -> None:
+    fuel_mass = inputs[:, cycle.INP["fuel_mass_kg"]]
+    phi = fuel_mass / inputs[:, cycle.INP["air_mass_kg"]] * fuel.stoichiometric_afr()
+    bad = (fuel_mass > 0.0) & ((phi < PHI_MIN) | (phi > PHI_MAX))
+    if bad.any():
+        index = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"equivalence_ratio[{index}] = {phi[index]!r} (from fuel_mass_kg/air_mass_kg) is not allowed: "
+            f"{PHI_MIN} <= phi <= {PHI_MAX}, or fuel_mass_kg = 0 for motoring"
+        )
+
+
+def simulate(
+    rpm,
+    air_mass_kg,
+    fuel_mass_kg,
+    *,
+    specific_humidity_kg_per_kg=0.0,
+    residual_fraction=0.05,
+    inlet_pressure_pa=STANDARD_PRESSURE_PA,
+    inlet_temperature_k=298.15,
+    spark_advance_deg_btdc=25.0,
+    compression_ratio=None,
+    wall_temperature_k=None,
+    residual_temperature_k=1000.0,
+    ambient_pressure_pa=STANDARD_PRESSURE_PA,
+    engine: EngineGeometry = SI_2L_4CYL_PFI,
+    fuel: Fuel = ISO_OCTANE,
+    step_deg: float = 1.0,
+    n_slices: int = 8,
+    chemistry_substeps: int = 2,
+    raise_on_failure: bool = True,
+) -> dict[str, np.ndarray]:
+    """Simulate a batch of closed SI engine cycles, one per operating point.
+
+    Parameters
+    ----------
+    rpm : array_like
+        Engine speed [rev/min].
+    air_mass_kg, fuel_mass_kg : array_like
+        Trapped dry air and fuel per cylinder per cycle [kg]. ``fuel_mass_kg = 0`` is a motored cycle.
+    specific_humidity_kg_per_kg : array_like
+        Water vapour per dry air [kg/kg].
+    residual_fraction : array_like
+        Internal EGR / residual mass fraction of the trapped charge [-].
+    inlet_pressure_pa, inlet_temperature_k : array_like
+        Intake-manifold state; the charge is heated by ``INTAKE_HEATING_K`` before mixing with the residual.
+    spark_advance_deg_btdc : array_like
+        Spark timing (start of the Wiebe burn) [deg before firing TDC].
+    compression_ratio, wall_temperature_k : array_like, optional
+        Defaults from ``engine``.
+    residual_temperature_k : array_like
+        Temperature of the residual gas at mixing [K] (the previous cycle's exhaust in a drive cycle).
+    ambient_pressure_pa : array_like
+        Ambient pressure downstream of the exhaust system [Pa].
+    engine, fuel
+        Engine geometry preset and fuel.
+    step_deg, n_slices, chemistry_substeps
+        Crank-angle step of the RK4 integration, number of burned-gas elements, NO sub-steps per step.
+
+    Returns
+    -------
+    dict of str -> ndarray
+        One array per name in :data:`OUTPUT_FIELDS` (units in the names).
+    """
+    inputs = build_inputs(
+        rpm=rpm,
+        air_mass_kg=air_mass_kg,
+        fuel_mass_kg=fuel_mass_kg,
+        specific_humidity_kg_per_kg=specific_humidity_kg_per_kg,
+        residual_fraction=residual_fraction,
+        inlet_pressure_pa=inlet_pressure_pa,
+        inlet_temperature_k=inlet_temperature_k,
+        spark_advance_deg_btdc=spark_advance_deg_btdc,
+        compression_ratio=engine.compression_ratio if compression_ratio is None else compression_ratio,
+        wall_temperature_k=engine.wall_temperature_k if wall_temperature_k is None else wall_temperature_k,
+        residual_temperature_k=residual_temperature_k,
+        ambient_pressure_pa=ambient_pressure_pa,
+    )
+    _validate_phi(inputs, fuel)
+    params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
+                               chemistry_substeps=chemistry_substeps)
+    return run_kernel(inputs, params, fuel_table(fuel), raise_on_failure=raise_on_failure)
+
+
+def run_kernel(inputs: np.ndarray, params: np.ndarray, table: np.ndarray, *, raise_on_failure=True):
+    """Run the parallel batch kernel on validated arrays and unpack the outputs by name."""
+    out = np.empty((inputs.shape[0], cycle.N_OUTPUTS))
+    cycle.simulate_batch(np.ascontiguousarray(inputs), params, table, out)
+    status = out[:, cycle.OUT["status"]]
+    failed = status != cycle.STATUS_OK
+    if failed.any() and raise_on_failure:
+        index = int(np.flatnonzero(failed)[0])
+        state = ", ".join(f"{name}={inputs[index, i]:.6g}" for i, name in enumerate(cycle.INPUT_FIELDS))
+        reason = {1.0: "equilibrium did not converge", 2.0: "temperature inversion failed"}.get(
+            float(status[index]), "unknown kernel status")
+        raise SimulationError(f"operating point {index} failed ({reason}): {state}")
+    result = {name: out[:, cycle.OUT[name]].copy() for name in OUTPUT_FIELDS}
+    result["failed"] = failed
+    return result
+
+
+def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+    """Simulate one operating point and return (outputs, crank-angle history by TRACE_FIELDS name)."""
+    engine = kwargs.pop("engine", SI_2L_4CYL_PFI)
+    fuel = kwargs.pop("fuel", ISO_OCTANE)
+    step_deg = kwargs.pop("step_deg", 1.0)
+    n_slices = kwargs.pop("n_slices", 8)
+    chemistry_substeps = kwargs.pop("chemistry_substeps", 2)
+    kwargs.setdefault("compression_ratio", engine.compression_ratio)
+    kwargs.setdefault("wall_temperature_k", engine.wall_temperature_k)
+    defaults = dict(specific_humidity_kg_per_kg=0.0, residual_fraction=0.05, inlet_pressure_pa=STANDARD_PRESSURE_PA,
+                    inlet_temperature_k=298.15, spark_advance_deg_btdc=25.0, residual_temperature_k=1000.0,
+                    ambient_pressure_pa=STANDARD_PRESSURE_PA)
+    for key, value in defaults.items():
+        kwargs.setdefault(key, value)
+    inputs = build_inputs(**kwargs)
+    if inputs.shape[0] != 1:
+        raise ValueError("simulate_trace takes one operating point")
+    _validate_phi(inputs, fuel)
+    params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
+                               chemistry_substeps=chemistry_substeps)
+    ivc = params[cycle.PAR["ivc_deg_atdc"]]
+    evo = params[cycle.PAR["evo_deg_atdc"]]
+    n_steps = int(math.ceil((evo - ivc) / step_deg - 1e-9))
+    trace = np.full((n_steps + 1, cycle.N_TRACE), np.nan)
+    out = np.empty(cycle.N_OUTPUTS)
+    cycle.simulate_point(inputs[0], params, fuel_table(fuel), out, trace)
+    if out[cycle.OUT["status"]] != cycle.STATUS_OK:
+        raise SimulationError(f"operating point failed with kernel status {out[cycle.OUT['status']]}")
+    outputs = {name: float(out[cycle.OUT[name]]) for name in OUTPUT_FIELDS}
+    return outputs, {name: trace[:, i] for i, name in enumerate(cycle.TRACE_FIELDS)}

@@ -1,0 +1,753 @@
+"""The closed spark-ignition cycle of one operating point, IVC to EVO, crank-angle resolved (DESIGN §3.1).
+
+Energy
+    The state is the absolute internal energy U of the cylinder gas (formation energies included,
+    NASA-7). The first law dU/dtheta = -P dV/dtheta - dQ_w/dtheta is the paper's single-zone equation
+    dP/dtheta = (gamma-1)/V (dQ_in - dQ_w)/dtheta - gamma P/V dV/dtheta written without its constant-gamma
+    assumption: with gamma(T, composition) varying by 0.1 over a cycle that assumption alone breaks energy
+    closure by ~15 %. Burning moves mass from the unburned composition to the equilibrium products at
+    constant U, which releases the heat of reaction (dQ_in) with the real, dissociated products; recombination
+    during expansion returns the dissociation energy. The mean temperature follows from U by Newton on the
+    lumped NASA-7 polynomial, and P = N R T / V. Fixed-step RK4 in crank angle (physics.md §13).
+Zones
+    Unburned gas is compressed isentropically (real c_p) from the spark-time mean state; the burned-zone
+    temperature follows from the volume constraint P V = R [N_u (1-x_b) T_u + N_b x_b T_b] (physics.md §5a).
+    Burned-gas elements: the charge is split into ``n_slices`` equal-mass elements, each born at the
+    constant-pressure adiabatic flame temperature of the unburned gas when x_b crosses its mid-point,
+    then compressed/expanded isentropically and rescaled by one common factor to the energy-consistent
+    burned-zone temperature, so early-burned gas stays hotter (Lavoie-Heywood-Keck; Heywood §11.2.3).
+Emissions
+    NO (extended Zeldovich) and CO (rate-controlled) per element with equilibrium O, O2, N2, OH, H, NO, CO at
+    the element temperature, tracked by warm-started Newton; HC from the crevice model; CO2 by carbon balance.
+
+Kernels take arrays and floats only; :mod:`pmodes.engine.api` turns presets and user input into them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numba
+
+from pmodes.jit import njit, njit_parallel
+from pmodes.engine.combustion import burn_duration_deg, wiebe_angle_at_fraction, wiebe_burned_fraction
+from pmodes.engine.emissions import (
+    HC_ESCAPE_FRACTION,
+    HC_POST_OXIDATION_FRACTION,
+    co_relaxation_rate_per_s,
+    co_step,
+    crevice_unburned_fraction,
+    zeldovich_rates,
+    zeldovich_step,
+)
+from pmodes.engine.geometry import (
+    cylinder_volume_derivative_m3_per_rad,
+    cylinder_volume_m3,
+    heat_transfer_area_m2,
+)
+from pmodes.engine.heat_transfer import woschni_coefficient_w_per_m2_k
+from pmodes.engine.mixture import (
+    accumulate_product_coefficients,
+    mixture_cp_over_r,
+    mixture_u_cv_over_r,
+    species_u_over_r,
+)
+from pmodes.thermo.equilibrium import equilibrium_kernel, equilibrium_track
+from pmodes.thermo.flame import adiabatic_flame_temperature_kernel
+from pmodes.thermo.species import (
+    DRY_AIR_MOLE_FRACTIONS,
+    ELEMENT_MATRIX,
+    I_CO,
+    I_CO2,
+    I_H,
+    I_H2,
+    I_H2O,
+    I_N2,
+    I_NO,
+    I_O,
+    I_O2,
+    I_OH,
+    MOLAR_MASS_KG_PER_MOL,
+)
+
+R_UNIVERSAL = 8.314462618
+T_REF_K = 298.15
+N_PRODUCTS = 12
+I_FUEL = 12
+# Below this temperature element chemistry is frozen (NO and CO rates fall by > 1e4 below 2000 K).
+CHEMISTRY_FREEZE_K = 1400.0
+# Residual / EGR gas: the products of the fresh charge equilibrated at this temperature and 1 bar,
+# which is complete combustion for lean mixtures and the water-gas-shift mix for rich ones.
+RESIDUAL_EQUILIBRIUM_K = 1500.0
+MIN_BURNED_FRACTION_FOR_RECOVERY = 0.05
+
+# Per-point inputs, one column each (units in the names).
+INPUT_FIELDS = (
+    "rpm",
+    "air_mass_kg",  # trapped dry air per cylinder per cycle
+    "fuel_mass_kg",  # trapped fuel per cylinder per cycle
+    "specific_humidity_kg_per_kg",  # water vapour per dry air
+    "residual_fraction",  # internal EGR/residual mass fraction of the trapped charge
+    "inlet_pressure_pa",
+    "inlet_temperature_k",
+    "spark_advance_deg_btdc",
+    "compression_ratio",
+    "wall_temperature_k",
+    "residual_temperature_k",
+    "ambient_pressure_pa",
+)
+N_INPUTS = len(INPUT_FIELDS)
+
+# Engine, fuel and numerics parameters (one vector per batch).
+PARAM_FIELDS = (
+    "bore_m",
+    "stroke_m",
+    "connecting_rod_m",
+    "head_area_factor",
+    "crevice_volume_fraction",
+    "ivc_deg_atdc",
+    "evo_deg_atdc",
+    "n_cylinders",
+    "fuel_molar_mass_kg_per_mol",
+    "fuel_lhv_j_per_kg",
+    "stoichiometric_afr",
+    "fuel_c",
+    "fuel_h",
+    "fuel_o",
+    "fuel_n",
+    "flame_phi_m",
+    "flame_b_m_m_per_s",
+    "flame_b_phi_m_per_s",
+    "intake_heating_k",
+    "back_pressure_coefficient",  # p_exh - p_amb = k mdot^2 T / p_amb [Pa^2 s^2/(kg^2 K)]
+    "rated_exhaust_flow_kg_per_s",
+    "port_ntu_rated",
+    "port_wall_temperature_k",
+    "step_deg",
+    "n_slices",
+    "chemistry_substeps",
+)
+N_PARAMS = len(PARAM_FIELDS)
+
+OUTPUT_FIELDS = (
+    "imep_gross_bar",
+    "imep_net_bar",
+    "pmep_bar",
+    "fmep_bar",
+    "bmep_bar",
+    "indicated_torque_nm",
+    "brake_torque_nm",
+    "brake_power_kw",
+    "fuel_flow_g_per_s",
+    "air_flow_g_per_s",
+    "bsfc_g_per_kwh",
+    "brake_efficiency",
+    "gross_indicated_efficiency",
+    "exhaust_temperature_k",
+    "exhaust_pressure_pa",
+    "evo_temperature_k",
+    "evo_pressure_bar",
+    "peak_pressure_bar",
+    "peak_pressure_angle_deg_atdc",
+    "peak_burned_temperature_k",
+    "peak_mean_temperature_k",
+    "wall_heat_j",
+    "wall_heat_fraction",
+    "ca10_deg_atdc",
+    "ca50_deg_atdc",
+    "ca90_deg_atdc",
+    "burn_duration_deg",
+    "no_ppm",
+    "co_ppm",
+    "hc_ppm_c1",
+    "co2_percent",
+    "no_g_per_s",
+    "co_g_per_s",
+    "hc_g_per_s",
+    "co2_g_per_s",
+    "equivalence_ratio",
+    "ivc_temperature_k",
+    "ivc_pressure_bar",
+    "fuel_energy_j",
+    "heat_released_j",
+    "closed_cycle_work_j",
+    "sensible_energy_change_j",
+    "energy_closure_error",
+    "status",
+)
+N_OUTPUTS = len(OUTPUT_FIELDS)
+OUT = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
+PAR = {name: i for i, name in enumerate(PARAM_FIELDS)}
+INP = {name: i for i, name in enumerate(INPUT_FIELDS)}
+
+# Crank-angle history recorded by simulate_point when asked (for plots).
+TRACE_FIELDS = (
+    "theta_deg_atdc",
+    "pressure_pa",
+    "mean_temperature_k",
+    "unburned_temperature_k",
+    "burned_temperature_k",
+    "burned_fraction",
+    "hottest_element_temperature_k",
+)
+N_TRACE = len(TRACE_FIELDS)
+
+STATUS_OK = 0.0
+STATUS_EQUILIBRIUM_FAILED = 1.0
+STATUS_TEMPERATURE_FAILED = 2.0
+
+@njit
+def _temperature_from_energy(u_target_over_r, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_products,
+                             n_b, fuel_moles, x_b, table, t_guess):
+    """Invert U(T) of the (1-x_b) unburned + x_b burned mixture by Newton; returns (T, C_v/R) or (NaN, 0)."""
+    t = t_guess
+    for _ in range(30):
+        u_un, cv_un = mixture_u_cv_over_r(c_u_low, c_u_high, t_mid, n_u_products, table, I_FUEL, fuel_moles, t)
+        u_bu, cv_bu = mixture_u_cv_over_r(c_b_low, c_b_high, t_mid, n_b, table, I_FUEL, 0.0, t)
+        u = (1.0 - x_b) * u_un + x_b * u_bu
+        cv = (1.0 - x_b) * cv_un + x_b * cv_bu
+        dt = (u - u_target_over_r) / cv
+        if dt > 400.0:
+            dt = 400.0
+        elif dt < -400.0:
+            dt = -400.0
+        t -= dt
+        if t < 150.0:
+            t = 150.0
+        if abs(dt) < 1e-7 * t:
+            return t, cv
+    return math.nan, 0.0
+
+
+@njit
+def _element_amounts(table, moles, fuel_moles, fuel_atoms, out):
+    """Atoms of C, H, O, N, Ar [mol] in a 12-species mixture plus fuel."""
+    for e in range(5):
+        out[e] = 0.0
+        for j in range(N_PRODUCTS):
+            out[e] += ELEMENT_MATRIX[j, e] * moles[j]
+    for e in range(4):
+        out[e] += fuel_atoms[e] * fuel_moles
+
+
+@njit
+def _total_moles_from_fractions(b, x):
+    """N such that N sum_j a_ij x_j = b_i, from the total atom count (robust to a missing element)."""
+    atoms_per_mole = 0.0
+    atoms = 0.0
+    for e in range(5):
+        atoms += b[e]
+        for j in range(N_PRODUCTS):
+            atoms_per_mole += ELEMENT_MATRIX[j, e] * x[j]
+    return atoms / atoms_per_mole
+
+
+@njit
+def simulate_point(inputs, params, table, out, trace):
+    """Simulate one operating point; fill ``out`` (OUTPUT_FIELDS order). Never raises.
+
+    ``trace`` is a (n_steps + 1, N_TRACE) array to record the crank-angle history into (TRACE_FIELDS), or
+    an array with zero rows to skip recording.
+    """
+    for k in range(N_OUTPUTS):
+        out[k] = math.nan
+    rpm = inputs[0]
+    m_air = inputs[1]
+    m_fuel = inputs[2]
+    omega_h = inputs[3]
+    x_res = inputs[4]
+    p_in = inputs[5]
+    t_in = inputs[6]
+    spark_btdc = inputs[7]
+    r_c = inputs[8]
+    t_wall = inputs[9]
+    t_res = inputs[10]
+    p_amb = inputs[11]
+
+    bore = params[0]
+    stroke = params[1]
+    rod = params[2]
+    head_factor = params[3]
+    crevice_frac = params[4]
+    ivc = params[5]
+    evo = params[6]
+    n_cyl = params[7]
+    mw_fuel = params[8]
+    lhv = params[9]
+    afr_s = params[10]
+    fuel_atoms = params[11:15]
+    phi_m = params[15]
+    b_m = params[16]
+    b_phi = params[17]
+    heating = params[18]
+    k_bp = params[19]
+    rated_flow = params[20]
+    port_ntu = params[21]
+    t_port_wall = params[22]
+    step_nominal = params[23]
+    n_slices = int(params[24])
+    n_sub = int(params[25])
+
+    omega_rad_s = 2.0 * math.pi * rpm / 60.0
+    mean_piston_speed = 2.0 * stroke * rpm / 60.0
+    v_d = 0.25 * math.pi * bore * bore * stroke
+    v_c = v_d / (r_c - 1.0)
+    t_mid = table[0, 1]
+
+    # ---- trapped charge (per cylinder per cycle) --------------------------------------------------
+    mw_air = 0.0
+    for j in range(N_PRODUCTS):
+        mw_air += DRY_AIR_MOLE_FRACTIONS[j] * MOLAR_MASS_KG_PER_MOL[j]
+    n_air = m_air / mw_air
+    n_fresh = np.zeros(N_PRODUCTS)
+    for j in range(N_PRODUCTS):
+        n_fresh[j] = DRY_AIR_MOLE_FRACTIONS[j] * n_air
+    m_water = omega_h * m_air
+    n_fresh[I_H2O] += m_water / MOLAR_MASS_KG_PER_MOL[I_H2O]
+    n_f = m_fuel / mw_fuel
+    firing = n_f > 0.0
+    phi = (m_fuel / m_air) * afr_s
+
+    b_fresh = np.zeros(5)
+    _element_amounts(table, n_fresh, n_f, fuel_atoms, b_fresh)
+    eq_state = np.full(6, np.nan)
+    x_work = np.zeros(N_PRODUCTS)
+    # residual gas: products of the fresh charge (air itself when motoring)
+    m_fresh = m_air + m_water + m_fuel
+    m_res = x_res / (1.0 - x_res) * m_fresh
+    n_res = np.zeros(N_PRODUCTS)
+    if m_res > 0.0:
+        if firing:
+            it = equilibrium_kernel(table, RESIDUAL_EQUILIBRIUM_K, 1.0e5, b_fresh, eq_state, x_work)
+            if it < 0:
+                out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                return
+            mw_res = 0.0
+            for j in range(N_PRODUCTS):
+                mw_res += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
+            for j in range(N_PRODUCTS):
+                n_res[j] = x_work[j] * m_res / mw_res
+        else:
+            mw_fr = 0.0
+            n_fr_tot = 0.0
+            for j in range(N_PRODUCTS):
+                mw_fr += n_fresh[j] * MOLAR_MASS_KG_PER_MOL[j]
+                n_fr_tot += n_fresh[j]
+            for j in range(N_PRODUCTS):
+                n_res[j] = n_fresh[j] * m_res / mw_fr
+    n_u = n_fresh + n_res  # unburned-zone product-species moles (fuel kept apart)
+    n_u_total = 0.0
+    for j in range(N_PRODUCTS):
+        n_u_total += n_u[j]
+    n_u_total_with_fuel = n_u_total + n_f
+    m_total = m_fresh + m_res
+    b_u = np.zeros(5)
+    _element_amounts(table, n_u, n_f, fuel_atoms, b_u)
+
+    # ---- IVC state: enthalpy mixing of fresh charge and residual -------------------------------------
+    c_u_low = np.zeros(7)
+    c_u_high = np.zeros(7)
+    accumulate_product_coefficients(table, n_u, c_u_low, c_u_high)
+    t_fresh = t_in + heating
+    h_target = 0.0
+    for j in range(N_PRODUCTS):
+        h_target += n_fresh[j] * (species_u_over_r(table, j, t_fresh) + t_fresh)
+        h_target += n_res[j] * (species_u_over_r(table, j, t_res) + t_res)
+    h_target += n_f * (species_u_over_r(table, I_FUEL, t_fresh) + t_fresh)
+    n_all = np.zeros(N_PRODUCTS + 1)
+    for j in range(N_PRODUCTS):
+        n_all[j] = n_u[j]
+    n_all[I_FUEL] = n_f
+    t_ivc = t_fresh
+    for _ in range(30):
+        h = n_u_total_with_fuel * t_ivc
+        for j in range(N_PRODUCTS + 1):
+            if n_all[j] != 0.0:
+                h += n_all[j] * species_u_over_r(table, j, t_ivc)
+        cp = mixture_cp_over_r(table, n_all, N_PRODUCTS + 1, t_ivc)
+        dt = (h - h_target) / cp
+        t_ivc -= dt
+        if abs(dt) < 1e-9 * t_ivc:
+            break
+    theta_ivc = ivc * math.pi / 180.0
+    v_ivc = cylinder_volume_m3(theta_ivc, bore, stroke, rod, r_c)
+    p_ivc = n_u_total_with_fuel * R_UNIVERSAL * t_ivc / v_ivc
+
+    # ---- burned-gas state (equilibrium products of the whole charge) ----------------------------------
+    n_b_vec = np.zeros(N_PRODUCTS)
+    x_b_eq = np.zeros(N_PRODUCTS)
+    c_b_low = np.zeros(7)
+    c_b_high = np.zeros(7)
+    n_b_total = n_u_total  # overwritten at ignition when firing
+
+    # ---- crank-angle grid -------------------------------------------------------------------------------
+    n_steps = int(math.ceil((evo - ivc) / step_nominal - 1e-9))
+    dtheta_deg = (evo - ivc) / n_steps
+    dtheta = dtheta_deg * math.pi / 180.0
+    dt_s = dtheta / omega_rad_s
+
+    theta_start = -spark_btdc
+    duration = math.nan
+    ignited = False
+
+    # slices
+    slice_born = np.zeros(n_slices, dtype=numba.boolean)
+    slice_shape_t = np.zeros(n_slices)  # isentropic history of each element [K]
+    slice_t = np.zeros(n_slices)
+    slice_no = np.zeros(n_slices)  # mol NO per kg of element
+    slice_co = np.zeros(n_slices)  # mol CO per kg
+    slice_x = np.zeros((n_slices, N_PRODUCTS))
+    slice_state = np.full((n_slices, 6), np.nan)
+    slice_mw = np.zeros(n_slices)
+    reactants = np.zeros(N_PRODUCTS + 1)
+    for j in range(N_PRODUCTS + 1):
+        reactants[j] = n_all[j]
+
+    # energy state
+    u_state, _cv0 = mixture_u_cv_over_r(c_u_low, c_u_high, t_mid, n_u_total, table, I_FUEL, n_f, t_ivc)
+    u_ivc_abs = u_state * R_UNIVERSAL
+    t = t_ivc
+    p = p_ivc
+    t_u = t_ivc
+    t_b = t_ivc
+    work = 0.0
+    wall_heat = 0.0
+    p_max = p_ivc
+    theta_pmax = ivc
+    t_max_mean = t_ivc
+    t_max_burned = 0.0
+    # Woschni reference state (IVC) and motored pressure exponent
+    p_ref = p_ivc
+    t_ref = t_ivc
+    v_ref = v_ivc
+    n_poly = 1.32
+
+    record = trace.shape[0] > n_steps
+    if record:
+        trace[0, 0] = ivc
+        trace[0, 1] = p_ivc
+        trace[0, 2] = t_ivc
+        trace[0, 3] = t_ivc
+        trace[0, 4] = math.nan
+        trace[0, 5] = 0.0
+        trace[0, 6] = math.nan
+    theta_deg = ivc
+    for step in range(n_steps):
+        # ignition: the burn duration from the spark-time unburned state
+        if firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
+            # water mole fraction of the fresh charge, weighted (physics.md §6)
+            x_h2o_fresh = (m_water / MOLAR_MASS_KG_PER_MOL[I_H2O]) / n_u_total_with_fuel
+            dilution = x_res + 1.35 * x_h2o_fresh
+            duration = burn_duration_deg(rpm, phi, t, p, dilution, phi_m, b_m, b_phi)
+            ignited = True
+            t_u = t
+            # burned products at the adiabatic flame temperature seed the burned-gas composition
+            t_ad = adiabatic_flame_temperature_kernel(table, reactants, t_u, p, eq_state, x_b_eq)
+            if not (t_ad > 0.0):
+                out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                return
+            t_b = t_ad
+            n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
+            for j in range(N_PRODUCTS):
+                n_b_vec[j] = n_b_total * x_b_eq[j]
+            accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
+
+        # ---- RK4 on (U, W, Q_w) ------------------------------------------------------------------------
+        u0 = u_state
+        k_u = np.zeros(4)
+        k_w = np.zeros(4)
+        k_q = np.zeros(4)
+        t_stage = t
+        for s in range(4):
+            if s == 0:
+                frac = 0.0
+                u_s = u0
+            elif s == 1 or s == 2:
+                frac = 0.5
+                u_s = u0 + 0.5 * dtheta * k_u[s - 1]
+            else:
+                frac = 1.0
+                u_s = u0 + dtheta * k_u[2]
+            th = theta_deg + frac * dtheta_deg
+            th_rad = th * math.pi / 180.0
+            x_b = 0.0
+            if ignited:
+                x_b = wiebe_burned_fraction(th, theta_start, duration)
+            t_stage, _cv = _temperature_from_energy(
+                u_s, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_total, n_b_total, n_f, x_b, table, t_stage
+            )
+            if not (t_stage > 0.0):
+                out[OUT["status"]] = STATUS_TEMPERATURE_FAILED
+                return
+            v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
+            dv = cylinder_volume_derivative_m3_per_rad(th_rad, bore, stroke, rod)
+            n_mix = (1.0 - x_b) * n_u_total_with_fuel + x_b * n_b_total
+            p_s = n_mix * R_UNIVERSAL * t_stage / v
+            p_mot = p_ref * (v_ref / v) ** n_poly
+            h_coef = woschni_coefficient_w_per_m2_k(
+                bore, p_s, t_stage, mean_piston_speed, v_d, t_ref, p_ref, v_ref, p_mot, ignited and x_b > 0.0
+            )
+            area = heat_transfer_area_m2(th_rad, bore, stroke, rod, r_c, head_factor)
+            q_rate = h_coef * area * (t_stage - t_wall) / omega_rad_s  # J/rad
+            k_w[s] = p_s * dv
+            k_q[s] = q_rate
+            k_u[s] = (-p_s * dv - q_rate) / R_UNIVERSAL
+        u_state = u0 + dtheta / 6.0 * (k_u[0] + 2.0 * k_u[1] + 2.0 * k_u[2] + k_u[3])
+        work += dtheta / 6.0 * (k_w[0] + 2.0 * k_w[1] + 2.0 * k_w[2] + k_w[3])
+        wall_heat += dtheta / 6.0 * (k_q[0] + 2.0 * k_q[1] + 2.0 * k_q[2] + k_q[3])
+        theta_deg = ivc + (step + 1) * dtheta_deg
+        th_rad = theta_deg * math.pi / 180.0
+        x_b = 0.0
+        if ignited:
+            x_b = wiebe_burned_fraction(theta_deg, theta_start, duration)
+        t_new, _cv = _temperature_from_energy(
+            u_state, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_total, n_b_total, n_f, x_b, table, t_stage
+        )
+        if not (t_new > 0.0):
+            out[OUT["status"]] = STATUS_TEMPERATURE_FAILED
+            return
+        v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
+        n_mix = (1.0 - x_b) * n_u_total_with_fuel + x_b * n_b_total
+        p_new = n_mix * R_UNIVERSAL * t_new / v
+        # ---- zones ---------------------------------------------------------------------------------------
+        if ignited:
+            # unburned end gas: isentropic with real c_p (midpoint rule in ln T)
+            cp_u = mixture_cp_over_r(table, n_all, N_PRODUCTS + 1, t_u) / n_u_total_with_fuel
+            t_u = t_u * math.exp(math.log(p_new / p) / cp_u)
+            if x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
+                t_b = (n_mix * t_new - (1.0 - x_b) * n_u_total_with_fuel * t_u) / (x_b * n_b_total)
+            else:
+                t_b = adiabatic_flame_temperature_kernel(table, reactants, t_u, p_new, eq_state, x_b_eq)
+            if t_b > CHEMISTRY_FREEZE_K:
+                it = equilibrium_track(table, t_b, p_new, b_u, eq_state, x_b_eq, 2)
+                if it < 0:
+                    out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                    return
+                n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
+                for j in range(N_PRODUCTS):
+                    n_b_vec[j] = n_b_total * x_b_eq[j]
+                accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
+            # burned-gas elements
+            mean_shape = 0.0
+            n_born = 0
+            for k in range(n_slices):
+                if slice_born[k]:
+                    cp_k = 0.0
+                    for j in range(N_PRODUCTS):
+                        if slice_x[k, j] > 0.0:
+                            off = 3 if slice_shape_t[k] < t_mid else 10
+                            tt = slice_shape_t[k]
+                            cp_k += slice_x[k, j] * (
+                                table[j, off] + tt * (table[j, off + 1] + tt * (table[j, off + 2]
+                                + tt * (table[j, off + 3] + tt * table[j, off + 4])))
+                            )
+                    slice_shape_t[k] *= math.exp(math.log(p_new / p) / cp_k)
+                elif x_b >= (k + 0.5) / n_slices:
+                    slice_born[k] = True
+                    for q in range(6):
+                        slice_state[k, q] = eq_state[q]
+                    t_k0 = adiabatic_flame_temperature_kernel(table, reactants, t_u, p_new, slice_state[k], x_work)
+                    if not (t_k0 > 0.0):
+                        out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                        return
+                    slice_shape_t[k] = t_k0
+                    mw = 0.0
+                    for j in range(N_PRODUCTS):
+                        slice_x[k, j] = x_work[j]
+                        mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
+                    slice_mw[k] = mw
+                    slice_co[k] = x_work[I_CO] / mw
+                if slice_born[k]:
+                    mean_shape += slice_shape_t[k]
+                    n_born += 1
+            scale = 1.0
+            if n_born > 0 and x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
+                scale = t_b / (mean_shape / n_born)
+            for k in range(n_slices):
+                if not slice_born[k]:
+                    continue
+                t_k = slice_shape_t[k] * scale
+                slice_t[k] = t_k
+                if t_k > t_max_burned:
+                    t_max_burned = t_k
+                if t_k < CHEMISTRY_FREEZE_K:
+                    continue
+                it = equilibrium_track(table, t_k, p_new, b_u, slice_state[k], x_work, 1)
+                if it < 0:
+                    out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                    return
+                mw = 0.0
+                for j in range(N_PRODUCTS):
+                    slice_x[k, j] = x_work[j]
+                    mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
+                slice_mw[k] = mw
+                rho = p_new * mw / (R_UNIVERSAL * t_k)  # kg/m^3
+                r1, r23, no_eq = zeldovich_rates(
+                    t_k, p_new, x_work[I_O], x_work[I_O2], x_work[I_N2], x_work[I_OH], x_work[I_H], x_work[I_NO]
+                )
+                no_conc = slice_no[k] * rho * 1e-6  # mol/cm^3
+                no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_s, n_sub)
+                slice_no[k] = no_conc / (rho * 1e-6)
+                rate = co_relaxation_rate_per_s(t_k, p_new, x_work[I_OH], x_work[I_O2])
+                slice_co[k] = co_step(slice_co[k], x_work[I_CO] / mw, rate, dt_s)
+        else:
+            t_u = t_new
+            t_b = t_new
+        t = t_new
+        p = p_new
+        if record:
+            trace[step + 1, 0] = theta_deg
+            trace[step + 1, 1] = p
+            trace[step + 1, 2] = t
+            trace[step + 1, 3] = t_u
+            trace[step + 1, 4] = t_b if (ignited and x_b > 0.0) else math.nan
+            trace[step + 1, 5] = x_b
+            hottest = math.nan
+            for k in range(n_slices):
+                if slice_born[k] and not (slice_t[k] <= hottest):
+                    hottest = slice_t[k]
+            trace[step + 1, 6] = hottest
+        if p > p_max:
+            p_max = p
+            theta_pmax = theta_deg
+        if t > t_max_mean:
+            t_max_mean = t
+
+    # ---- end of the closed cycle (EVO) ---------------------------------------------------------------------
+    x_b_end = 1.0 if ignited else 0.0
+    theta_evo = evo * math.pi / 180.0
+    v_evo = cylinder_volume_m3(theta_evo, bore, stroke, rod, r_c)
+    p_evo = p
+    t_evo = t
+    n_exh = (1.0 - x_b_end) * n_u_total_with_fuel + x_b_end * n_b_total
+
+    # energy bookkeeping: sensible = absolute - formation (u at 298.15 K)
+    u_chem_ivc = n_f * species_u_over_r(table, I_FUEL, T_REF_K)
+    u_chem_evo = 0.0
+    for j in range(N_PRODUCTS):
+        u_j_ref = species_u_over_r(table, j, T_REF_K)
+        u_chem_ivc += n_u[j] * u_j_ref
+        u_chem_evo += ((1.0 - x_b_end) * n_u[j] + x_b_end * n_b_vec[j]) * u_j_ref
+    u_chem_evo += (1.0 - x_b_end) * n_f * species_u_over_r(table, I_FUEL, T_REF_K)
+    u_chem_ivc *= R_UNIVERSAL
+    u_chem_evo *= R_UNIVERSAL
+    u_evo_abs = u_state * R_UNIVERSAL
+    heat_released = u_chem_ivc - u_chem_evo
+    sensible_change = (u_evo_abs - u_chem_evo) - (u_ivc_abs - u_chem_ivc)
+    fuel_energy = m_fuel * lhv
+
+    # ---- gas exchange, exhaust state -------------------------------------------------------------------
+    mass_flow_exh = m_fresh * n_cyl * rpm / 120.0
+    gamma_evo = 1.3
+    cp_evo = 0.0
+    if ignited:
+        cp_evo = mixture_cp_over_r(table, n_b_vec, N_PRODUCTS, t_evo)
+        n_evo = n_b_total
+    else:
+        cp_evo = mixture_cp_over_r(table, n_all, N_PRODUCTS + 1, t_evo)
+        n_evo = n_u_total_with_fuel
+    gamma_evo = cp_evo / (cp_evo - n_evo)
+    t_exh = t_evo
+    p_exh = p_amb
+    for _ in range(3):
+        t_bd = t_evo * (min(p_exh / p_evo, 1.0)) ** ((gamma_evo - 1.0) / gamma_evo)
+        # ~55 % of the mass leaves during blowdown at the mean of T_EVO and T_bd, the rest is displaced
+        t_port = 0.55 * 0.5 * (t_evo + t_bd) + 0.45 * t_bd
+        ntu = port_ntu * (rated_flow / max(mass_flow_exh, 1e-6)) ** 0.2
+        t_exh = t_port_wall + (t_port - t_port_wall) * math.exp(-ntu)
+        p_exh = p_amb + k_bp * mass_flow_exh * mass_flow_exh * t_exh / p_amb
+
+    # ---- performance --------------------------------------------------------------------------------------
+    theta_bdc = -math.pi
+    v_bdc = cylinder_volume_m3(theta_bdc, bore, stroke, rod, r_c)
+    # intake BDC -> IVC at the mean of inlet and IVC pressure; EVO -> BDC blowdown as a linear pressure fall
+    w_bdc_ivc = 0.5 * (p_in + p_ivc) * (v_ivc - v_bdc)
+    w_evo_bdc = 0.5 * (p_evo + p_exh) * (v_bdc - v_evo)
+    w_gross = work + w_bdc_ivc + w_evo_bdc
+    imep_g = w_gross / v_d
+    pmep = p_exh - p_in
+    imep_n = imep_g - pmep
+    n_krpm = rpm / 1000.0
+    fmep = (0.97 + 0.15 * n_krpm + 0.05 * n_krpm * n_krpm) * 1e5  # Barnes-Moss via Heywood eq. 13.15
+    bmep = imep_n - fmep
+    v_total = v_d * n_cyl
+    torque_i = imep_n * v_total / (4.0 * math.pi)
+    torque_b = bmep * v_total / (4.0 * math.pi)
+    power_w = torque_b * omega_rad_s
+    fuel_flow = m_fuel * n_cyl * rpm / 120.0  # kg/s
+
+    # ---- emissions ---------------------------------------------------------------------------------------------
+    no_mol = 0.0
+    co_mol = 0.0
+    if ignited:
+        m_slice = m_total / n_slices
+        for k in range(n_slices):
+            no_mol += slice_no[k] * m_slice
+            co_mol += slice_co[k] * m_slice
+    mw_u = (m_total) / n_u_total_with_fuel
+    hc_frac = 0.0
+    if firing:
+        hc_frac = crevice_unburned_fraction(p_max, crevice_frac * v_c, t_wall, mw_u, m_total)
+        hc_frac *= HC_ESCAPE_FRACTION * (1.0 - HC_POST_OXIDATION_FRACTION)
+    hc_mol_c1 = hc_frac * n_f * fuel_atoms[0]  # unburned fuel carbon escaping, as C1
+    c_total = b_u[0]
+    co2_mol = max(c_total - co_mol - hc_mol_c1, 0.0) if firing else n_u[I_CO2]
+    cycles_per_s = n_cyl * rpm / 120.0
+
+    out[OUT["imep_gross_bar"]] = imep_g * 1e-5
+    out[OUT["imep_net_bar"]] = imep_n * 1e-5
+    out[OUT["pmep_bar"]] = pmep * 1e-5
+    out[OUT["fmep_bar"]] = fmep * 1e-5
+    out[OUT["bmep_bar"]] = bmep * 1e-5
+    out[OUT["indicated_torque_nm"]] = torque_i
+    out[OUT["brake_torque_nm"]] = torque_b
+    out[OUT["brake_power_kw"]] = power_w * 1e-3
+    out[OUT["fuel_flow_g_per_s"]] = fuel_flow * 1e3
+    out[OUT["air_flow_g_per_s"]] = m_air * cycles_per_s * 1e3
+    out[OUT["bsfc_g_per_kwh"]] = fuel_flow * 1e3 * 3600.0 / (power_w * 1e-3) if (power_w > 0.0 and firing) else math.nan
+    out[OUT["brake_efficiency"]] = power_w / (fuel_flow * lhv) if firing else math.nan
+    out[OUT["gross_indicated_efficiency"]] = w_gross / fuel_energy if firing else math.nan
+    out[OUT["exhaust_temperature_k"]] = t_exh
+    out[OUT["exhaust_pressure_pa"]] = p_exh
+    out[OUT["evo_temperature_k"]] = t_evo
+    out[OUT["evo_pressure_bar"]] = p_evo * 1e-5
+    out[OUT["peak_pressure_bar"]] = p_max * 1e-5
+    out[OUT["peak_pressure_angle_deg_atdc"]] = theta_pmax
+    out[OUT["peak_burned_temperature_k"]] = t_max_burned if ignited else math.nan
+    out[OUT["peak_mean_temperature_k"]] = t_max_mean
+    out[OUT["wall_heat_j"]] = wall_heat
+    out[OUT["wall_heat_fraction"]] = wall_heat / fuel_energy if firing else math.nan
+    if ignited:
+        out[OUT["ca10_deg_atdc"]] = wiebe_angle_at_fraction(0.1, theta_start, duration)
+        out[OUT["ca50_deg_atdc"]] = wiebe_angle_at_fraction(0.5, theta_start, duration)
+        out[OUT["ca90_deg_atdc"]] = wiebe_angle_at_fraction(0.9, theta_start, duration)
+        out[OUT["burn_duration_deg"]] = duration
+    out[OUT["no_ppm"]] = no_mol / n_exh * 1e6
+    out[OUT["co_ppm"]] = co_mol / n_exh * 1e6
+    out[OUT["hc_ppm_c1"]] = hc_mol_c1 / n_exh * 1e6
+    out[OUT["co2_percent"]] = co2_mol / n_exh * 100.0
+    # mass flows: only the fresh charge leaves; the exhaust composition is that of the whole charge
+    exhaust_fraction = m_fresh / m_total
+    out[OUT["no_g_per_s"]] = no_mol * exhaust_fraction * 30.006e-3 * cycles_per_s * 1e3
+    out[OUT["co_g_per_s"]] = co_mol * exhaust_fraction * 28.010e-3 * cycles_per_s * 1e3
+    out[OUT["hc_g_per_s"]] = hc_mol_c1 * exhaust_fraction * (mw_fuel / fuel_atoms[0] if fuel_atoms[0] > 0 else 0.0) * cycles_per_s * 1e3
+    out[OUT["co2_g_per_s"]] = co2_mol * exhaust_fraction * 44.009e-3 * cycles_per_s * 1e3
+    out[OUT["equivalence_ratio"]] = phi
+    out[OUT["ivc_temperature_k"]] = t_ivc
+    out[OUT["ivc_pressure_bar"]] = p_ivc * 1e-5
+    out[OUT["fuel_energy_j"]] = fuel_energy
+    out[OUT["heat_released_j"]] = heat_released
+    out[OUT["closed_cycle_work_j"]] = work
+    out[OUT["sensible_energy_change_j"]] = sensible_change
+    denominator = fuel_energy if firing else max(abs(wall_heat), 1e-12)
+    out[OUT["energy_closure_error"]] = (heat_released - work - wall_heat - sensible_change) / denominator
+    out[OUT["status"]] = STATUS_OK
+
+
+@njit_parallel
+def simulate_batch(inputs, params, table, out):
+    """Simulate every row of ``inputs`` (n, N_INPUTS) into ``out`` (n, N_OUTPUTS), parallel over points."""
+    no_trace = np.zeros((0, N_TRACE))
+    for i in numba.prange(inputs.shape[0]):
+        simulate_point(inputs[i], params, table, out[i], no_trace)

@@ -1,0 +1,91 @@
+"""Rate-controlled pollutant kinetics in the burned gas and the crevice HC model.
+
+- NO: extended Zeldovich mechanism (Lavoie, Heywood & Keck 1970; Heywood Table 11.1), O, O2, N2, OH, H at
+  equilibrium. With alpha = [NO]/[NO]_e: d[NO]/dt = 2 R1 (1 - alpha^2) / (1 + alpha R1/(R2 + R3)). Each
+  sub-step is backward Euler in alpha, whose positive root is unconditionally stable and monotone
+  (physics.md §9).
+- CO: CO + OH = CO2 + H and CO + O2 = CO2 + O (Newhall 1969; Heywood §11.3), linear in [CO], so the exact
+  exponential relaxation towards [CO]_e is used (physics.md §10). k1 from GRI-Mech 3.0.
+- HC: the crevice mass at peak pressure, m_cr = p_max V_cr M_u/(R T_wall), escapes the flame; a fraction
+  escapes the cylinder and a fraction of that is oxidised after the flame (physics.md §11).
+
+Concentrations are in mol/cm^3 and rate constants in cm^3/(mol s), as tabulated in the sources.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pmodes.jit import njit
+
+R_UNIVERSAL = 8.314462618
+HC_ESCAPE_FRACTION = 0.7
+HC_POST_OXIDATION_FRACTION = 0.6
+
+
+@njit
+def molar_concentration_mol_per_cm3(mole_fraction, pressure_pa, temperature_k):
+    """[X] = x p/(R T), converted from mol/m^3 to mol/cm^3."""
+    return mole_fraction * pressure_pa / (R_UNIVERSAL * temperature_k) * 1e-6
+
+
+@njit
+def zeldovich_rates(temperature_k, pressure_pa, x_o, x_o2, x_n2, x_oh, x_h, x_no_eq):
+    """Return (R1, R2 + R3, [NO]_e) of the extended Zeldovich mechanism [mol/(cm^3 s), mol/cm^3]."""
+    t = temperature_k
+    conc = pressure_pa / (R_UNIVERSAL * t) * 1e-6
+    k1f = 7.6e13 * math.exp(-38000.0 / t)
+    k2b = 1.5e9 * t * math.exp(-19500.0 / t)
+    k3b = 2.0e14 * math.exp(-23650.0 / t)
+    no_eq = x_no_eq * conc
+    r1 = k1f * (x_o * conc) * (x_n2 * conc)
+    r23 = k2b * no_eq * (x_o * conc) + k3b * no_eq * (x_h * conc)
+    return r1, r23, no_eq
+
+
+@njit
+def zeldovich_step(no_mol_per_cm3, r1, r23, no_eq_mol_per_cm3, dt_s, n_substeps):
+    """Advance [NO] over dt with ``n_substeps`` backward-Euler steps in alpha; rates held constant."""
+    if no_eq_mol_per_cm3 <= 0.0 or r1 <= 0.0:
+        return no_mol_per_cm3
+    k = r1 / max(r23, 1e-300)
+    alpha = no_mol_per_cm3 / no_eq_mol_per_cm3
+    b = dt_s / n_substeps * 2.0 * r1 / no_eq_mol_per_cm3
+    for _ in range(n_substeps):
+        # (K + b) alpha^2 + (1 - K alpha_n) alpha - (alpha_n + b) = 0, positive root, written to avoid
+        # cancellation when the linear coefficient is large and positive.
+        qa = k + b
+        qb = 1.0 - k * alpha
+        qc = -(alpha + b)
+        disc = math.sqrt(qb * qb - 4.0 * qa * qc)
+        if qb >= 0.0:
+            alpha = -2.0 * qc / (qb + disc)
+        else:
+            alpha = (-qb + disc) / (2.0 * qa)
+    return alpha * no_eq_mol_per_cm3
+
+
+@njit
+def co_relaxation_rate_per_s(temperature_k, pressure_pa, x_oh, x_o2):
+    """1/tau_CO = k1 [OH]_e + k2 [O2]_e [1/s] (CO + OH -> CO2 + H, CO + O2 -> CO2 + O)."""
+    t = temperature_k
+    conc = pressure_pa / (R_UNIVERSAL * t) * 1e-6
+    k1 = 4.76e7 * t**1.228 * math.exp(-35.0 / t)
+    k2 = 2.5e12 * math.exp(-24055.0 / t)
+    return k1 * x_oh * conc + k2 * x_o2 * conc
+
+
+@njit
+def co_step(co_value, co_eq_value, rate_per_s, dt_s):
+    """Exact step of d[CO]/dt = -(1/tau)([CO] - [CO]_e) with constant coefficients (any unit of [CO])."""
+    return co_eq_value + (co_value - co_eq_value) * math.exp(-rate_per_s * dt_s)
+
+
+@njit
+def crevice_unburned_fraction(peak_pressure_pa, crevice_volume_m3, wall_temperature_k,
+                              unburned_molar_mass_kg_per_mol, charge_mass_kg):
+    """Mass fraction of the charge held unburned in crevices at peak pressure."""
+    crevice_mass = peak_pressure_pa * crevice_volume_m3 * unburned_molar_mass_kg_per_mol / (
+        R_UNIVERSAL * wall_temperature_k
+    )
+    return min(crevice_mass / charge_mass_kg, 0.2)

@@ -1,0 +1,152 @@
+"""Slider-crank geometry of a reciprocating engine (Heywood 1988, ch. 2; physics.md §3).
+
+Crank angle theta is measured from firing TDC, so intake-valve closing is negative and exhaust-valve
+opening positive. Volumes and areas use the analytic forms, never finite differences.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pmodes.jit import njit
+
+
+@dataclass(frozen=True)
+class EngineGeometry:
+    """Geometry, valve events and wall state of one engine (all cylinders identical).
+
+    Attributes carry their units in their names. ``crevice_volume_fraction`` is the crevice volume as a
+    fraction of the clearance volume (Heywood ch. 11: 1-2 %).
+    """
+
+    name: str
+    bore_m: float
+    stroke_m: float
+    connecting_rod_m: float
+    n_cylinders: int
+    compression_ratio: float
+    ivc_deg_atdc: float
+    evo_deg_atdc: float
+    ivo_deg_atdc: float
+    evc_deg_atdc: float
+    wall_temperature_k: float
+    head_area_factor: float = 1.2
+    crevice_volume_fraction: float = 0.015
+    rated_speed_rpm: float = 6000.0
+
+    def __post_init__(self):
+        for field_name in ("bore_m", "stroke_m", "connecting_rod_m", "wall_temperature_k"):
+            value = getattr(self, field_name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"EngineGeometry.{field_name} must be a positive finite number, got {value!r}")
+        if self.connecting_rod_m <= 0.5 * self.stroke_m:
+            raise ValueError(
+                f"EngineGeometry.connecting_rod_m={self.connecting_rod_m!r} must exceed the crank radius "
+                f"stroke_m/2={0.5 * self.stroke_m!r}"
+            )
+        if int(self.n_cylinders) != self.n_cylinders or self.n_cylinders < 1:
+            raise ValueError(f"EngineGeometry.n_cylinders must be a positive integer, got {self.n_cylinders!r}")
+        if not self.compression_ratio > 1.0:
+            raise ValueError(f"EngineGeometry.compression_ratio must be > 1, got {self.compression_ratio!r}")
+        if not (-180.0 <= self.ivc_deg_atdc < 0.0 < self.evo_deg_atdc <= 180.0):
+            raise ValueError(
+                "EngineGeometry valve events must satisfy -180 <= ivc_deg_atdc < 0 < evo_deg_atdc <= 180, got "
+                f"ivc_deg_atdc={self.ivc_deg_atdc!r}, evo_deg_atdc={self.evo_deg_atdc!r}"
+            )
+
+    @property
+    def displacement_per_cylinder_m3(self) -> float:
+        return math.pi / 4.0 * self.bore_m**2 * self.stroke_m
+
+    @property
+    def displacement_l(self) -> float:
+        return self.displacement_per_cylinder_m3 * self.n_cylinders * 1e3
+
+    def scaled(self, displacement_l: float, n_cylinders: int | None = None, name: str | None = None):
+        """The same engine design at another displacement and cylinder count.
+
+        Bore-to-stroke and rod-to-stroke ratios, valve events and wall temperature are kept; each cylinder's
+        swept volume is ``displacement_l / n_cylinders`` (geometric similarity).
+        """
+        n_cyl = self.n_cylinders if n_cylinders is None else int(n_cylinders)
+        if not (math.isfinite(displacement_l) and displacement_l > 0.0):
+            raise ValueError(f"displacement_l must be a positive finite number, got {displacement_l!r}")
+        if n_cyl < 1:
+            raise ValueError(f"n_cylinders must be a positive integer, got {n_cylinders!r}")
+        factor = ((displacement_l / n_cyl) / (self.displacement_l / self.n_cylinders)) ** (1.0 / 3.0)
+        return replace(
+            self,
+            name=name or f"{self.name}-scaled-{displacement_l:.2f}L-{n_cyl}cyl",
+            bore_m=self.bore_m * factor,
+            stroke_m=self.stroke_m * factor,
+            connecting_rod_m=self.connecting_rod_m * factor,
+            n_cylinders=n_cyl,
+        )
+
+
+# Default "2 L passenger-car SI" engine of physics.md §3: 4 cylinders, B = S = 86 mm (1.998 L),
+# l = 143.5 mm, r_c = 10.5, IVC 40 deg ABDC, EVO 50 deg BBDC, T_wall 420 K, port fuel injection.
+SI_2L_4CYL_PFI = EngineGeometry(
+    name="si-2.0L-4cyl-pfi",
+    bore_m=0.086,
+    stroke_m=0.086,
+    connecting_rod_m=0.1435,
+    n_cylinders=4,
+    compression_ratio=10.5,
+    ivc_deg_atdc=-140.0,
+    evo_deg_atdc=130.0,
+    ivo_deg_atdc=-372.0,  # 12 deg BTDC of the gas-exchange TDC
+    evc_deg_atdc=-348.0,  # 12 deg ATDC of the gas-exchange TDC (valve overlap 24 deg)
+    wall_temperature_k=420.0,
+)
+
+ENGINE_PRESETS = {SI_2L_4CYL_PFI.name: SI_2L_4CYL_PFI}
+
+
+def geometry_vector(geometry: EngineGeometry) -> np.ndarray:
+    """Pack the scalars the kernels need: (bore, stroke, rod, head area factor, crevice fraction)."""
+    return np.array(
+        [
+            geometry.bore_m,
+            geometry.stroke_m,
+            geometry.connecting_rod_m,
+            geometry.head_area_factor,
+            geometry.crevice_volume_fraction,
+        ],
+        dtype=np.float64,
+    )
+
+
+@njit
+def cylinder_volume_m3(theta_rad, bore_m, stroke_m, rod_m, compression_ratio):
+    """V(theta) = V_c + (pi B^2/4)(l + a - s), s = a cos(theta) + sqrt(l^2 - a^2 sin^2(theta)) [m^3]."""
+    a = 0.5 * stroke_m
+    piston_area = 0.25 * math.pi * bore_m * bore_m
+    v_clearance = piston_area * stroke_m / (compression_ratio - 1.0)
+    sin_t = math.sin(theta_rad)
+    s = a * math.cos(theta_rad) + math.sqrt(rod_m * rod_m - a * a * sin_t * sin_t)
+    return v_clearance + piston_area * (rod_m + a - s)
+
+
+@njit
+def cylinder_volume_derivative_m3_per_rad(theta_rad, bore_m, stroke_m, rod_m):
+    """dV/dtheta = (pi B^2/4) a sin(theta) [1 + a cos(theta)/sqrt(l^2 - a^2 sin^2(theta))] [m^3/rad]."""
+    a = 0.5 * stroke_m
+    piston_area = 0.25 * math.pi * bore_m * bore_m
+    sin_t = math.sin(theta_rad)
+    root = math.sqrt(rod_m * rod_m - a * a * sin_t * sin_t)
+    return piston_area * a * sin_t * (1.0 + a * math.cos(theta_rad) / root)
+
+
+@njit
+def heat_transfer_area_m2(theta_rad, bore_m, stroke_m, rod_m, compression_ratio, head_area_factor):
+    """A(theta) = A_head + A_piston + pi B x(theta): head (x factor for a pent roof), flat piston, liner."""
+    a = 0.5 * stroke_m
+    piston_area = 0.25 * math.pi * bore_m * bore_m
+    clearance_height = stroke_m / (compression_ratio - 1.0)
+    sin_t = math.sin(theta_rad)
+    s = a * math.cos(theta_rad) + math.sqrt(rod_m * rod_m - a * a * sin_t * sin_t)
+    return piston_area * (1.0 + head_area_factor) + math.pi * bore_m * (clearance_height + rod_m + a - s)
