@@ -38,7 +38,7 @@ def _add_cycle_parser(subparsers) -> None:
 
 def _run_cycle(args) -> int:
     from pmodes.engine import ENGINE_PRESETS, air_mass_for_inlet_pressure, simulate_trace
-    from pmodes.thermo import ISO_OCTANE
+    from pmodes.thermo.fuel import ISO_OCTANE
 
     if args.engine not in ENGINE_PRESETS:
         raise SystemExit(f"--engine {args.engine!r} is unknown; choose one of {sorted(ENGINE_PRESETS)}")

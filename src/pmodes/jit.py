@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numba
 
-JIT_FLAGS = {"nopython": True, "cache": False, "fastmath": False, "error_model": "numpy"}
+JIT_FLAGS = {"cache": False, "fastmath": False, "error_model": "numpy"}
 
 
 def njit(function):

@@ -27,7 +27,7 @@ FLAME_SPEED_CONSTANTS = {
 }
 DEFAULT_FLAME_SPEED = FLAME_SPEED_CONSTANTS["gasoline"]
 INTAKE_HEATING_K = 15.0  # charge heating by ports and valves (physics.md §2: 10-25 K)
-PORT_NTU_RATED = 0.12  # exhaust-port heat-exchanger NTU at rated flow
+PORT_NTU_RATED = 0.5  # exhaust-port heat-exchanger NTU at rated flow
 PORT_WALL_TEMPERATURE_K = 450.0
 RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (physics.md §12: 20-35 kPa)
 

@@ -51,10 +51,10 @@ from pmodes.engine.mixture import (
     accumulate_product_coefficients,
     mixture_cp_over_r,
     mixture_u_cv_over_r,
+    species_cp_over_r,
     species_u_over_r,
 )
 from pmodes.thermo.equilibrium import equilibrium_kernel, equilibrium_track
-from pmodes.thermo.flame import adiabatic_flame_temperature_kernel
 from pmodes.thermo.species import (
     DRY_AIR_MOLE_FRACTIONS,
     ELEMENT_MATRIX,
@@ -75,8 +75,12 @@ R_UNIVERSAL = 8.314462618
 T_REF_K = 298.15
 N_PRODUCTS = 12
 I_FUEL = 12
-# Below this temperature element chemistry is frozen (NO and CO rates fall by > 1e4 below 2000 K).
-CHEMISTRY_FREEZE_K = 1400.0
+# Below this burned-gas temperature the mean burned composition is frozen (pmodes.thermo freeze temperature).
+CHEMISTRY_FREEZE_K = 1600.0
+# Element kinetics stop below this temperature: NO formation falls by > 1e4 below 2000 K, and engine-out CO
+# freezes at 1700-1800 K (physics.md §10; radicals stay super-equilibrium below, which the equilibrium-radical
+# rate model cannot represent, so the rate-controlled CO is frozen there).
+KINETICS_FREEZE_K = 1800.0
 # Residual / EGR gas: the products of the fresh charge equilibrated at this temperature and 1 bar,
 # which is complete combustion for lean mixtures and the water-gas-shift mix for rich ones.
 RESIDUAL_EQUILIBRIUM_K = 1500.0
@@ -178,6 +182,9 @@ OUTPUT_FIELDS = (
 )
 N_OUTPUTS = len(OUTPUT_FIELDS)
 OUT = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
+# Integer column constants O_<NAME> for the kernels (numba cannot index a dict global).
+for _i, _name in enumerate(OUTPUT_FIELDS):
+    globals()["O_" + _name.upper()] = _i
 PAR = {name: i for i, name in enumerate(PARAM_FIELDS)}
 INP = {name: i for i, name in enumerate(INPUT_FIELDS)}
 
@@ -218,6 +225,59 @@ def _temperature_from_energy(u_target_over_r, c_u_low, c_u_high, c_b_low, c_b_hi
         if abs(dt) < 1e-7 * t:
             return t, cv
     return math.nan, 0.0
+
+
+@njit
+def _flame_temperature(table, h_reactants_over_r, b, p_pa, state, x_out, t_guess):
+    """Constant-pressure adiabatic flame temperature of reactants with enthalpy H/R and elements b.
+
+    Secant iteration on f(T) = H_products(T) - H_reactants, with the equilibrium products re-tracked
+    (warm state) at every iterate; the first slope is the frozen c_p. Returns NaN when equilibrium fails.
+    """
+    t0 = t_guess
+    f0 = 0.0
+    slope = 0.0
+    t_prev = t_guess
+    for iteration in range(20):
+        it = equilibrium_track(table, t0, p_pa, b, state, x_out, 2)
+        if it < 0:
+            return math.nan
+        n_total = _total_moles_from_fractions(b, x_out)
+        h = 0.0
+        cp = 0.0
+        for j in range(N_PRODUCTS):
+            if x_out[j] > 0.0:
+                h += x_out[j] * (species_u_over_r(table, j, t0) + t0)
+                cp += x_out[j] * species_cp_over_r(table, j, t0)
+        f = n_total * h - h_reactants_over_r
+        if iteration == 0:
+            slope = n_total * cp
+        else:
+            if t0 != t_prev:
+                secant = (f - f0) / (t0 - t_prev)
+                if secant > 0.0:
+                    slope = secant
+        dt = f / slope
+        if dt > 500.0:
+            dt = 500.0
+        elif dt < -500.0:
+            dt = -500.0
+        t_prev = t0
+        f0 = f
+        t0 = min(max(t0 - dt, 1000.0), 3600.0)
+        if abs(dt) < 0.05:
+            return t0
+    return math.nan
+
+
+@njit
+def _reactant_enthalpy_over_r(table, n_all, t):
+    """H/R [mol K] of the unburned charge (12 species + fuel) at temperature t."""
+    h = 0.0
+    for j in range(N_PRODUCTS + 1):
+        if n_all[j] != 0.0:
+            h += n_all[j] * (species_u_over_r(table, j, t) + t)
+    return h
 
 
 @njit
@@ -321,7 +381,7 @@ def simulate_point(inputs, params, table, out, trace):
         if firing:
             it = equilibrium_kernel(table, RESIDUAL_EQUILIBRIUM_K, 1.0e5, b_fresh, eq_state, x_work)
             if it < 0:
-                out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                 return
             mw_res = 0.0
             for j in range(N_PRODUCTS):
@@ -443,9 +503,9 @@ def simulate_point(inputs, params, table, out, trace):
             ignited = True
             t_u = t
             # burned products at the adiabatic flame temperature seed the burned-gas composition
-            t_ad = adiabatic_flame_temperature_kernel(table, reactants, t_u, p, eq_state, x_b_eq)
+            t_ad = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p, eq_state, x_b_eq, 2500.0)
             if not (t_ad > 0.0):
-                out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                 return
             t_b = t_ad
             n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
@@ -478,7 +538,7 @@ def simulate_point(inputs, params, table, out, trace):
                 u_s, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_total, n_b_total, n_f, x_b, table, t_stage
             )
             if not (t_stage > 0.0):
-                out[OUT["status"]] = STATUS_TEMPERATURE_FAILED
+                out[O_STATUS] = STATUS_TEMPERATURE_FAILED
                 return
             v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
             dv = cylinder_volume_derivative_m3_per_rad(th_rad, bore, stroke, rod)
@@ -505,7 +565,7 @@ def simulate_point(inputs, params, table, out, trace):
             u_state, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_total, n_b_total, n_f, x_b, table, t_stage
         )
         if not (t_new > 0.0):
-            out[OUT["status"]] = STATUS_TEMPERATURE_FAILED
+            out[O_STATUS] = STATUS_TEMPERATURE_FAILED
             return
         v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
         n_mix = (1.0 - x_b) * n_u_total_with_fuel + x_b * n_b_total
@@ -518,11 +578,13 @@ def simulate_point(inputs, params, table, out, trace):
             if x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
                 t_b = (n_mix * t_new - (1.0 - x_b) * n_u_total_with_fuel * t_u) / (x_b * n_b_total)
             else:
-                t_b = adiabatic_flame_temperature_kernel(table, reactants, t_u, p_new, eq_state, x_b_eq)
+                # too little burned mass for the volume constraint: the first gas follows an isentrope
+                cp_b = mixture_cp_over_r(table, n_b_vec, N_PRODUCTS, t_b) / n_b_total
+                t_b = t_b * math.exp(math.log(p_new / p) / cp_b)
             if t_b > CHEMISTRY_FREEZE_K:
-                it = equilibrium_track(table, t_b, p_new, b_u, eq_state, x_b_eq, 2)
+                it = equilibrium_track(table, t_b, p_new, b_u, eq_state, x_b_eq, 1)
                 if it < 0:
-                    out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                    out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                     return
                 n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
                 for j in range(N_PRODUCTS):
@@ -547,9 +609,9 @@ def simulate_point(inputs, params, table, out, trace):
                     slice_born[k] = True
                     for q in range(6):
                         slice_state[k, q] = eq_state[q]
-                    t_k0 = adiabatic_flame_temperature_kernel(table, reactants, t_u, p_new, slice_state[k], x_work)
+                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p_new, slice_state[k], x_work, t_b)
                     if not (t_k0 > 0.0):
-                        out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                        out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                         return
                     slice_shape_t[k] = t_k0
                     mw = 0.0
@@ -571,11 +633,11 @@ def simulate_point(inputs, params, table, out, trace):
                 slice_t[k] = t_k
                 if t_k > t_max_burned:
                     t_max_burned = t_k
-                if t_k < CHEMISTRY_FREEZE_K:
+                if t_k < KINETICS_FREEZE_K:
                     continue
                 it = equilibrium_track(table, t_k, p_new, b_u, slice_state[k], x_work, 1)
                 if it < 0:
-                    out[OUT["status"]] = STATUS_EQUILIBRIUM_FAILED
+                    out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                     return
                 mw = 0.0
                 for j in range(N_PRODUCTS):
@@ -695,54 +757,54 @@ def simulate_point(inputs, params, table, out, trace):
     co2_mol = max(c_total - co_mol - hc_mol_c1, 0.0) if firing else n_u[I_CO2]
     cycles_per_s = n_cyl * rpm / 120.0
 
-    out[OUT["imep_gross_bar"]] = imep_g * 1e-5
-    out[OUT["imep_net_bar"]] = imep_n * 1e-5
-    out[OUT["pmep_bar"]] = pmep * 1e-5
-    out[OUT["fmep_bar"]] = fmep * 1e-5
-    out[OUT["bmep_bar"]] = bmep * 1e-5
-    out[OUT["indicated_torque_nm"]] = torque_i
-    out[OUT["brake_torque_nm"]] = torque_b
-    out[OUT["brake_power_kw"]] = power_w * 1e-3
-    out[OUT["fuel_flow_g_per_s"]] = fuel_flow * 1e3
-    out[OUT["air_flow_g_per_s"]] = m_air * cycles_per_s * 1e3
-    out[OUT["bsfc_g_per_kwh"]] = fuel_flow * 1e3 * 3600.0 / (power_w * 1e-3) if (power_w > 0.0 and firing) else math.nan
-    out[OUT["brake_efficiency"]] = power_w / (fuel_flow * lhv) if firing else math.nan
-    out[OUT["gross_indicated_efficiency"]] = w_gross / fuel_energy if firing else math.nan
-    out[OUT["exhaust_temperature_k"]] = t_exh
-    out[OUT["exhaust_pressure_pa"]] = p_exh
-    out[OUT["evo_temperature_k"]] = t_evo
-    out[OUT["evo_pressure_bar"]] = p_evo * 1e-5
-    out[OUT["peak_pressure_bar"]] = p_max * 1e-5
-    out[OUT["peak_pressure_angle_deg_atdc"]] = theta_pmax
-    out[OUT["peak_burned_temperature_k"]] = t_max_burned if ignited else math.nan
-    out[OUT["peak_mean_temperature_k"]] = t_max_mean
-    out[OUT["wall_heat_j"]] = wall_heat
-    out[OUT["wall_heat_fraction"]] = wall_heat / fuel_energy if firing else math.nan
+    out[O_IMEP_GROSS_BAR] = imep_g * 1e-5
+    out[O_IMEP_NET_BAR] = imep_n * 1e-5
+    out[O_PMEP_BAR] = pmep * 1e-5
+    out[O_FMEP_BAR] = fmep * 1e-5
+    out[O_BMEP_BAR] = bmep * 1e-5
+    out[O_INDICATED_TORQUE_NM] = torque_i
+    out[O_BRAKE_TORQUE_NM] = torque_b
+    out[O_BRAKE_POWER_KW] = power_w * 1e-3
+    out[O_FUEL_FLOW_G_PER_S] = fuel_flow * 1e3
+    out[O_AIR_FLOW_G_PER_S] = m_air * cycles_per_s * 1e3
+    out[O_BSFC_G_PER_KWH] = fuel_flow * 1e3 * 3600.0 / (power_w * 1e-3) if (power_w > 0.0 and firing) else math.nan
+    out[O_BRAKE_EFFICIENCY] = power_w / (fuel_flow * lhv) if firing else math.nan
+    out[O_GROSS_INDICATED_EFFICIENCY] = w_gross / fuel_energy if firing else math.nan
+    out[O_EXHAUST_TEMPERATURE_K] = t_exh
+    out[O_EXHAUST_PRESSURE_PA] = p_exh
+    out[O_EVO_TEMPERATURE_K] = t_evo
+    out[O_EVO_PRESSURE_BAR] = p_evo * 1e-5
+    out[O_PEAK_PRESSURE_BAR] = p_max * 1e-5
+    out[O_PEAK_PRESSURE_ANGLE_DEG_ATDC] = theta_pmax
+    out[O_PEAK_BURNED_TEMPERATURE_K] = t_max_burned if ignited else math.nan
+    out[O_PEAK_MEAN_TEMPERATURE_K] = t_max_mean
+    out[O_WALL_HEAT_J] = wall_heat
+    out[O_WALL_HEAT_FRACTION] = wall_heat / fuel_energy if firing else math.nan
     if ignited:
-        out[OUT["ca10_deg_atdc"]] = wiebe_angle_at_fraction(0.1, theta_start, duration)
-        out[OUT["ca50_deg_atdc"]] = wiebe_angle_at_fraction(0.5, theta_start, duration)
-        out[OUT["ca90_deg_atdc"]] = wiebe_angle_at_fraction(0.9, theta_start, duration)
-        out[OUT["burn_duration_deg"]] = duration
-    out[OUT["no_ppm"]] = no_mol / n_exh * 1e6
-    out[OUT["co_ppm"]] = co_mol / n_exh * 1e6
-    out[OUT["hc_ppm_c1"]] = hc_mol_c1 / n_exh * 1e6
-    out[OUT["co2_percent"]] = co2_mol / n_exh * 100.0
+        out[O_CA10_DEG_ATDC] = wiebe_angle_at_fraction(0.1, theta_start, duration)
+        out[O_CA50_DEG_ATDC] = wiebe_angle_at_fraction(0.5, theta_start, duration)
+        out[O_CA90_DEG_ATDC] = wiebe_angle_at_fraction(0.9, theta_start, duration)
+        out[O_BURN_DURATION_DEG] = duration
+    out[O_NO_PPM] = no_mol / n_exh * 1e6
+    out[O_CO_PPM] = co_mol / n_exh * 1e6
+    out[O_HC_PPM_C1] = hc_mol_c1 / n_exh * 1e6
+    out[O_CO2_PERCENT] = co2_mol / n_exh * 100.0
     # mass flows: only the fresh charge leaves; the exhaust composition is that of the whole charge
     exhaust_fraction = m_fresh / m_total
-    out[OUT["no_g_per_s"]] = no_mol * exhaust_fraction * 30.006e-3 * cycles_per_s * 1e3
-    out[OUT["co_g_per_s"]] = co_mol * exhaust_fraction * 28.010e-3 * cycles_per_s * 1e3
-    out[OUT["hc_g_per_s"]] = hc_mol_c1 * exhaust_fraction * (mw_fuel / fuel_atoms[0] if fuel_atoms[0] > 0 else 0.0) * cycles_per_s * 1e3
-    out[OUT["co2_g_per_s"]] = co2_mol * exhaust_fraction * 44.009e-3 * cycles_per_s * 1e3
-    out[OUT["equivalence_ratio"]] = phi
-    out[OUT["ivc_temperature_k"]] = t_ivc
-    out[OUT["ivc_pressure_bar"]] = p_ivc * 1e-5
-    out[OUT["fuel_energy_j"]] = fuel_energy
-    out[OUT["heat_released_j"]] = heat_released
-    out[OUT["closed_cycle_work_j"]] = work
-    out[OUT["sensible_energy_change_j"]] = sensible_change
+    out[O_NO_G_PER_S] = no_mol * exhaust_fraction * 30.006e-3 * cycles_per_s * 1e3
+    out[O_CO_G_PER_S] = co_mol * exhaust_fraction * 28.010e-3 * cycles_per_s * 1e3
+    out[O_HC_G_PER_S] = hc_mol_c1 * exhaust_fraction * (mw_fuel / fuel_atoms[0] if fuel_atoms[0] > 0 else 0.0) * cycles_per_s * 1e3
+    out[O_CO2_G_PER_S] = co2_mol * exhaust_fraction * 44.009e-3 * cycles_per_s * 1e3
+    out[O_EQUIVALENCE_RATIO] = phi
+    out[O_IVC_TEMPERATURE_K] = t_ivc
+    out[O_IVC_PRESSURE_BAR] = p_ivc * 1e-5
+    out[O_FUEL_ENERGY_J] = fuel_energy
+    out[O_HEAT_RELEASED_J] = heat_released
+    out[O_CLOSED_CYCLE_WORK_J] = work
+    out[O_SENSIBLE_ENERGY_CHANGE_J] = sensible_change
     denominator = fuel_energy if firing else max(abs(wall_heat), 1e-12)
-    out[OUT["energy_closure_error"]] = (heat_released - work - wall_heat - sensible_change) / denominator
-    out[OUT["status"]] = STATUS_OK
+    out[O_ENERGY_CLOSURE_ERROR] = (heat_released - work - wall_heat - sensible_change) / denominator
+    out[O_STATUS] = STATUS_OK
 
 
 @njit_parallel
