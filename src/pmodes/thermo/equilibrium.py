@@ -65,6 +65,9 @@ P_MIN_PA = 1.0e3
 P_MAX_PA = 1.0e8
 TOLERANCE = 1e-12
 """Convergence: max relative residual of each element balance and of sum n = N after an undamped step."""
+TRACK_TOLERANCE = 1e-6
+"""Acceptance of a tracking update: the same residuals within 1e-6 (composition within ~1e-6 relative of the
+converged equilibrium); the element balances are then closed to rounding by a linear projection."""
 MAX_ITER = 80
 ERR_INPUT = -1
 ERR_ELEMENTS = -2
@@ -78,8 +81,14 @@ _LN_X_TRACE = -18.420680743952367  # ln(1e-8): below this a species is "trace" (
 _LN_X_TRACE_CAP = -9.210340371976182  # ln(1e-4): the most a trace species may grow to in one step
 _LN_X_START = -20.72326583694641  # ln(1e-9): start value of species absent from the major guess
 # work-array layout (one allocation per call)
-_W_G, _W_LNN, _W_N, _W_DLN, _W_MAT, _W_RHS, _W_BN, _W_ACT, _W_EL, _W_SC = 0, 16, 28, 40, 52, 88, 95, 100, 112, 117
-_W_SIZE = 124
+_W_G, _W_LNN, _W_N, _W_DLN, _W_MAT, _W_RHS, _W_BN, _W_ACT, _W_SC = 0, 16, 28, 40, 52, 88, 95, 100, 112
+_W_LAM, _W_LNNT, _W_RES, _W_SAVE = 117, 118, 119, 120
+_W_SIZE = 125
+# sparse element content of each species: first element (index, count) and second (index or -1, count)
+_E1 = np.array([1, 2, 3, 1, 1, 0, 2, 2, 1, 0, 3, 4], dtype=np.int64)
+_C1 = np.array([1.0, 1.0, 1.0, 2.0, 1.0, 1.0, 1.0, 2.0, 2.0, 1.0, 2.0, 1.0])
+_E2 = np.array([-1, -1, -1, -1, 2, 2, 3, -1, 2, 2, -1, -1], dtype=np.int64)
+_C2 = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0])
 
 
 class EquilibriumError(ValueError):
@@ -107,7 +116,6 @@ def _setup(table, T_K, p_Pa, b, w):
     for i in range(_NE):
         w[_W_BN + i] = b[i] / bt
         if b[i] > 0.0:
-            w[_W_EL + m] = i
             m += 1
     for j in range(_NS):
         ok = 1.0
@@ -116,8 +124,9 @@ def _setup(table, T_K, p_Pa, b, w):
                 ok = 0.0
         w[_W_ACT + j] = ok
     # every present element needs a species to live in; carbon needs oxygen (CO, CO2)
-    for k in range(m):
-        i = int(w[_W_EL + k])
+    for i in range(_NE):
+        if not b[i] > 0.0:
+            continue
         found = False
         for j in range(_NS):
             if w[_W_ACT + j] > 0.0 and _A[j, i] > 0.0:
@@ -238,17 +247,89 @@ def _gauss_solve(mat, rhs, size):
 
 
 @njit
-def _iterate(p_Pa, m, lnN, max_iter, w, state, x_out):
-    """Damped Gordon-McBride Newton iterations from ln n in w. Returns iterations (>0) or a negative code."""
+def _build_and_solve(n, total, Nt, mu, w, mat, rhs, with_n_row):
+    """Assemble the 6 x 6 Newton system (5 element rows + the ln N row) and solve it in place into ``rhs``.
+
+    Element rows: sum_i [sum_j a_kj a_ij n_j] pi_i + [sum_j a_kj n_j] dlnN = b_k + sum_j a_kj n_j (mu_j - 1);
+    ln N row:     sum_i [sum_j a_ij n_j] pi_i + (sum n - N) dlnN = N - sum n + sum_j n_j mu_j.
+    With ``with_n_row`` False only the 5 x 5 block is solved with rhs = b - A n (the element projection).
+    Absent elements get identity rows (their pi is 0 and unused). Returns False when singular.
+    """
+    for r in range(6):
+        rhs[r] = 0.0
+        for c in range(6):
+            mat[r, c] = 0.0
+    for j in range(_NS):
+        nj = n[j]
+        if nj == 0.0:
+            continue
+        e1 = _E1[j]
+        e2 = _E2[j]
+        a1 = _C1[j] * nj
+        mat[e1, e1] += a1 * _C1[j]
+        mat[e1, 5] += a1
+        if with_n_row:
+            rhs[e1] += a1 * (mu[j] - 1.0)
+            rhs[5] += nj * mu[j]
+        else:
+            rhs[e1] -= a1
+        if e2 >= 0:
+            a2 = _C2[j] * nj
+            mat[e2, e2] += a2 * _C2[j]
+            mat[e1, e2] += a1 * _C2[j]
+            mat[e2, 5] += a2
+            if with_n_row:
+                rhs[e2] += a2 * (mu[j] - 1.0)
+            else:
+                rhs[e2] -= a2
+    for r in range(5):
+        bn = w[_W_BN + r]
+        if bn > 0.0:
+            rhs[r] += bn
+        else:
+            mat[r, r] = 1.0
+            rhs[r] = 0.0
+            mat[r, 5] = 0.0
+        for c in range(r + 1, 5):
+            mat[c, r] = mat[r, c]
+        mat[5, r] = mat[r, 5]
+    size = 6
+    if with_n_row:
+        mat[5, 5] = total - Nt
+        rhs[5] += Nt - total
+    else:
+        size = 5
+    # symmetric diagonal scaling keeps trace elements (tiny rows) well conditioned
+    for r in range(5):
+        d = mat[r, r]
+        sc = 1.0 / math.sqrt(d) if d > 0.0 else 1.0
+        w[_W_SC + r] = sc
+        for c in range(6):
+            mat[r, c] *= sc
+            mat[c, r] *= sc
+        rhs[r] *= sc
+    if not _gauss_solve(mat, rhs, size):
+        return False
+    for r in range(5):
+        rhs[r] *= w[_W_SC + r]
+    return True
+
+
+@njit
+def _iterate(p_Pa, lnN, max_iter, tol, w, state, x_out):
+    """Damped Gordon-McBride Newton iterations from ln n in w.
+
+    Stops when, after an undamped step, every element balance and sum n = N hold to ``tol`` (relative).
+    Returns the iterations done (>= 0) or :data:`ERR_NOT_CONVERGED` / :data:`ERR_SINGULAR`; the current
+    ln N and last damping factor are left in w so that a later call can continue.
+    """
     lnp = math.log(p_Pa / P_REF_PA)
-    size = m + 1
     mat = w[_W_MAT : _W_MAT + 36].reshape((6, 6))
     rhs = w[_W_RHS : _W_RHS + 6]
     n = w[_W_N : _W_N + _NS]
     lnn = w[_W_LNN : _W_LNN + _NS]
     dln = w[_W_DLN : _W_DLN + _NS]
-    el = w[_W_EL : _W_EL + 5]
-    last_lambda = 0.0
+    last_lambda = w[_W_LAM]
     for it in range(max_iter + 1):
         Nt = math.exp(lnN)
         total = 0.0
@@ -257,79 +338,42 @@ def _iterate(p_Pa, m, lnN, max_iter, w, state, x_out):
             total += n[j]
         if last_lambda == 1.0:
             worst = abs(total - Nt) / Nt
-            for k in range(m):
-                i = int(el[k])
-                s = 0.0
-                for j in range(_NS):
-                    s += _A[j, i] * n[j]
-                r = abs(s - w[_W_BN + i]) / w[_W_BN + i]
-                if r > worst:
-                    worst = r
-            if worst < TOLERANCE:
+            for i in range(_NE):
+                bn = w[_W_BN + i]
+                if bn > 0.0:
+                    s = 0.0
+                    for j in range(_NS):
+                        s += _A[j, i] * n[j]
+                    r = abs(s - bn) / bn
+                    if r > worst:
+                        worst = r
+            w[_W_RES] = worst
+            if worst < tol:
                 for i in range(_NE):
-                    state[i] = math.nan
-                for k in range(m):
-                    state[int(el[k])] = rhs[k]
+                    state[i] = rhs[i] if w[_W_BN + i] > 0.0 else math.nan
                 state[5] = lnN
                 for j in range(_NS):
                     x_out[j] = n[j] / total
+                w[_W_LNNT] = lnN
                 return it
         if it == max_iter:
             break
         # chemical potentials mu_j/RT, kept in dln until the step is formed
         for j in range(_NS):
             dln[j] = w[_W_G + j] + lnn[j] - lnN + lnp if n[j] > 0.0 else 0.0
-        for r in range(size):
-            rhs[r] = 0.0
-            for c in range(size):
-                mat[r, c] = 0.0
-        for j in range(_NS):
-            nj = n[j]
-            if nj == 0.0:
-                continue
-            for r in range(m):
-                ar = _A[j, int(el[r])]
-                if ar == 0.0:
-                    continue
-                anr = ar * nj
-                for c in range(r, m):
-                    mat[r, c] += anr * _A[j, int(el[c])]
-                mat[r, m] += anr
-                rhs[r] += anr * (dln[j] - 1.0)
-            rhs[m] += nj * dln[j]
-        for r in range(m):
-            rhs[r] += w[_W_BN + int(el[r])]
-            for c in range(r + 1, m):
-                mat[c, r] = mat[r, c]
-            mat[m, r] = mat[r, m]
-        mat[m, m] = total - Nt
-        rhs[m] += Nt - total
-        # symmetric diagonal scaling keeps trace elements (tiny rows) well conditioned
-        for r in range(m):
-            d = mat[r, r]
-            sc = 1.0 / math.sqrt(d) if d > 0.0 else 1.0
-            w[_W_SC + r] = sc
-            for c in range(size):
-                mat[r, c] *= sc
-                mat[c, r] *= sc
-            rhs[r] *= sc
-        if not _gauss_solve(mat, rhs, size):
+        if not _build_and_solve(n, total, Nt, dln, w, mat, rhs, True):
             return ERR_SINGULAR
-        for r in range(m):
-            rhs[r] *= w[_W_SC + r]
-        dlnN = rhs[m]
+        dlnN = rhs[5]
         # step and damping (RP-1311 eqs. 3.1-3.2)
         big = 5.0 * abs(dlnN)
-        lam2 = 1.0
+        lam = 1.0
         for j in range(_NS):
             if n[j] == 0.0:
                 dln[j] = 0.0
                 continue
-            s = -dln[j] + dlnN
-            for k in range(m):
-                a = _A[j, int(el[k])]
-                if a != 0.0:
-                    s += a * rhs[k]
+            s = dlnN - dln[j] + _C1[j] * rhs[_E1[j]]
+            if _E2[j] >= 0:
+                s += _C2[j] * rhs[_E2[j]]
             dln[j] = s
             lnx = lnn[j] - lnN
             if lnx > _LN_X_TRACE:
@@ -337,26 +381,57 @@ def _iterate(p_Pa, m, lnN, max_iter, w, state, x_out):
                     big = abs(s)
             elif s - dlnN > 0.0:
                 cap = (_LN_X_TRACE_CAP - lnx) / (s - dlnN)
-                if cap < lam2:
-                    lam2 = abs(cap)
-        lam = 1.0
-        if big > 2.0:
+                if cap < lam:
+                    lam = abs(cap)
+        if big > 2.0 and 2.0 / big < lam:
             lam = 2.0 / big
-        if lam2 < lam:
-            lam = lam2
         if not math.isfinite(dlnN) or not lam > 0.0:
             return ERR_SINGULAR
         for j in range(_NS):
             lnn[j] += lam * dln[j]
         lnN += lam * dlnN
         last_lambda = lam
+        w[_W_LAM] = lam
+    w[_W_LNNT] = lnN
     return ERR_NOT_CONVERGED
 
 
 @njit
-def _cold_solve(table, T_K, p_Pa, b, state, x_out, w, m):
+def _project_elements(w, x_out):
+    """Make the current n satisfy every element balance to rounding: n_j <- n_j (1 + sum_i a_ij d_i).
+
+    d solves [A diag(n) A^T] d = b - A n (the least change in ln n that closes the balances). Writes x_out.
+    """
+    mat = w[_W_MAT : _W_MAT + 36].reshape((6, 6))
+    rhs = w[_W_RHS : _W_RHS + 6]
+    n = w[_W_N : _W_N + _NS]
+    for i in range(5):
+        w[_W_SAVE + i] = rhs[i]
+    ok = _build_and_solve(n, 0.0, 0.0, n, w, mat, rhs, False)
+    total = 0.0
+    for j in range(_NS):
+        if n[j] > 0.0 and ok:
+            f = _C1[j] * rhs[_E1[j]]
+            if _E2[j] >= 0:
+                f += _C2[j] * rhs[_E2[j]]
+            n[j] *= 1.0 + f
+        total += n[j]
+    for j in range(_NS):
+        x_out[j] = n[j] / total
+    for i in range(5):
+        rhs[i] = w[_W_SAVE + i]
+    return ok
+
+
+@njit
+def _cold_solve(T_K, p_Pa, state, x_out, w):
     lnN = _cold_start(T_K, w)
-    return _iterate(p_Pa, m, lnN, MAX_ITER, w, state, x_out)
+    w[_W_LAM] = 0.0
+    it = _iterate(p_Pa, lnN, MAX_ITER, TOLERANCE, w, state, x_out)
+    if it < 0:
+        state[5] = math.nan
+        return it
+    return max(it, 1)
 
 
 @njit
@@ -381,7 +456,8 @@ def equilibrium_kernel(table, T_K, p_Pa, b, state, x_out):
     Returns
     -------
     int
-        Newton iterations (> 0) on success; a negative ``ERR_*`` code on failure (``x_out`` then untouched).
+        Newton iterations (> 0) on success, residuals within :data:`TOLERANCE`; a negative ``ERR_*`` code on
+        failure (``x_out`` then untouched, ``state`` marked invalid).
     """
     w = np.empty(_W_SIZE)
     m = _setup(table, T_K, p_Pa, b, w)
@@ -389,24 +465,22 @@ def equilibrium_kernel(table, T_K, p_Pa, b, state, x_out):
         return m
     lnN = _warm_start(p_Pa, state, m, w)
     if math.isfinite(lnN):
-        it = _iterate(p_Pa, m, lnN, MAX_ITER, w, state, x_out)
+        w[_W_LAM] = 0.0
+        it = _iterate(p_Pa, lnN, MAX_ITER, TOLERANCE, w, state, x_out)
         if it >= 0:
             return max(it, 1)
-    it = _cold_solve(table, T_K, p_Pa, b, state, x_out, w, m)
-    if it < 0:
-        state[5] = math.nan
-        return it
-    return max(it, 1)
+    return _cold_solve(T_K, p_Pa, state, x_out, w)
 
 
 @njit
 def equilibrium_track(table, T_K, p_Pa, b, state, x_out, n_iter):
-    """Cheap tracking update of an equilibrium from a warm ``state`` (same arguments as :func:`equilibrium_kernel`).
+    """Cheap tracking update of an equilibrium from a warm ``state`` (arguments as :func:`equilibrium_kernel`).
 
-    Does at most ``n_iter`` Newton iterations from the stored element potentials and accepts the result when
-    the residuals are within :data:`TOLERANCE`; otherwise it continues to the full solve (warm, then cold).
-    Intended for small steps in T and p (an engine crank-angle step). Returns the total iterations (> 0) or a
-    negative code.
+    Does at most ``n_iter`` Newton iterations from the stored element potentials. When the residuals are then
+    within :data:`TRACK_TOLERANCE` the result is accepted, its element balances are closed to rounding by a
+    linear projection, and ``state`` is updated. Otherwise (or with no valid state) it continues to the full
+    solve to :data:`TOLERANCE` (warm, then cold). Intended for small steps in T and p (an engine crank-angle
+    step). Returns the total Newton iterations (> 0) or a negative code.
     """
     w = np.empty(_W_SIZE)
     m = _setup(table, T_K, p_Pa, b, w)
@@ -414,20 +488,18 @@ def equilibrium_track(table, T_K, p_Pa, b, state, x_out, n_iter):
         return m
     lnN = _warm_start(p_Pa, state, m, w)
     if math.isfinite(lnN):
-        it = _iterate(p_Pa, m, lnN, n_iter, w, state, x_out)
+        w[_W_LAM] = 0.0
+        it = _iterate(p_Pa, lnN, n_iter, TRACK_TOLERANCE, w, state, x_out)
         if it >= 0:
+            if w[_W_RES] > TOLERANCE:
+                _project_elements(w, x_out)
             return max(it, 1)
-        # not yet within tolerance: keep iterating from where the tracking steps left off
-        lnN2 = _warm_start(p_Pa, state, m, w)
-        if math.isfinite(lnN2):
-            it = _iterate(p_Pa, m, lnN2, MAX_ITER, w, state, x_out)
-            if it >= 0:
-                return it + n_iter
-    it = _cold_solve(table, T_K, p_Pa, b, state, x_out, w, m)
-    if it < 0:
-        state[5] = math.nan
-        return it
-    return max(it, 1)
+        if it == ERR_NOT_CONVERGED:
+            # keep iterating from where the tracking steps left off
+            it2 = _iterate(p_Pa, w[_W_LNNT], MAX_ITER, TOLERANCE, w, state, x_out)
+            if it2 >= 0:
+                return it2 + n_iter
+    return _cold_solve(T_K, p_Pa, state, x_out, w)
 
 
 @njit
