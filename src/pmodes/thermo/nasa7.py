@@ -7,7 +7,7 @@ Equations (physics.md §4; McBride, Gordon & Reno, NASA TM-4513, 1993), T in K::
     s°/R   = a1 ln T + a2 T + a3 T^2/2 + a4 T^3/3 + a5 T^4/4 + a7
     g°/RT  = h°/RT - s°/R
 
-The coefficient set is chosen by ``T < T_mid`` (low range) or ``T >= T_mid`` (high range); outside
+The coefficient set is chosen by ``T <= T_mid`` (low range, as Cantera) or ``T > T_mid`` (high range); outside
 ``[T_low, T_high]`` the polynomial of the nearer range is extrapolated (callers validate T).
 
 Ideal-gas mixture on mole amounts ``n`` (mol, any scale; x_j = n_j / sum n)::
@@ -31,7 +31,7 @@ from pmodes.thermo.species import P_REF_PA, R_J_PER_MOL_K
 @njit
 def _offset(table, j, T_K):
     """Column offset of the coefficient block (3 = low range, 10 = high range) for species j at T_K."""
-    if T_K < table[j, 1]:
+    if T_K <= table[j, 1]:
         return 3
     return 10
 
@@ -82,7 +82,7 @@ def gibbs_RT_all(table, T_K, out):
     T3 = T2 * T_K
     T4 = T3 * T_K
     for j in range(n):
-        o = 3 if T_K < table[j, 1] else 10
+        o = 3 if T_K <= table[j, 1] else 10
         a1 = table[j, o]
         a2 = table[j, o + 1]
         a3 = table[j, o + 2]
