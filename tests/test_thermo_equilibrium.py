@@ -98,11 +98,11 @@ REFERENCE = [
 
 @pytest.mark.parametrize("phi, T, p_atm, no_ppm, co_pct", REFERENCE)
 def test_reference_table_of_physics_md_section_8(phi, T, p_atm, no_ppm, co_pct):
-    # The table comes from older K_p fits (physics.md: 0.02-0.1 in log10 K for NO and OH), so 10 % is sensible
+    # physics.md §14: "table in §8 reproduced within ±5 %" (the table uses older Olikara-Borman K_p fits)
     x = equilibrium(T, p_atm * ATM, dict(zip(ELEMENTS, elements_of(phi))))
     if no_ppm is not None:
-        assert x["NO"] * 1e6 == pytest.approx(no_ppm, rel=0.10)
-    assert x["CO"] * 100 == pytest.approx(co_pct, rel=0.10)
+        assert x["NO"] * 1e6 == pytest.approx(no_ppm, rel=0.05)
+    assert x["CO"] * 100 == pytest.approx(co_pct, rel=0.05)
 
 
 def test_zero_carbon_and_no_argon_hydrogen_air_converges():

@@ -9,7 +9,7 @@ from pmodes.thermo import ISO_OCTANE, ETHANOL, EquilibriumError, adiabatic_flame
 from pmodes.thermo import nasa7
 from pmodes.thermo.flame import adiabatic_flame_temperature_kernel, fuel_element_vector
 from pmodes.thermo.equilibrium import new_state
-from pmodes.thermo.species import SPECIES, species_table
+from pmodes.thermo.species import ELEMENT_MATRIX, SPECIES, species_table
 
 FLAME_GRID = list(itertools.product((300.0, 700.0), (1e5, 10e5, 80e5), (0.7, 1.0, 1.3), (0.0, 0.1)))
 
@@ -46,8 +46,6 @@ def test_flame_conserves_enthalpy_and_is_near_2270_K_for_stoichiometric_iso_octa
     T_b = adiabatic_flame_temperature_kernel(table, n, 300.0, 101325.0, new_state(), x, fuel_element_vector(ISO_OCTANE))
     assert 2230.0 < T_b < 2310.0  # Turns Table B / Heywood Fig. 3-11 range for iso-octane-air
     b_fuel = fuel_element_vector(ISO_OCTANE)
-    from pmodes.thermo.species import ELEMENT_MATRIX
-
     atoms = (n[:12] @ ELEMENT_MATRIX + n[12] * b_fuel).sum()
     n_prod = x * atoms / (x @ ELEMENT_MATRIX).sum()
     H_r = nasa7.mix_h_J_per_mol(table, n, 300.0) * n.sum()

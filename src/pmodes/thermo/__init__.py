@@ -4,6 +4,10 @@ Modules: :mod:`~pmodes.thermo.species` (species order, element matrix, constants
 :mod:`~pmodes.thermo.fuel` (fuels), :mod:`~pmodes.thermo.nasa7` (property kernels),
 :mod:`~pmodes.thermo.equilibrium` (equilibrium kernels), :mod:`~pmodes.thermo.flame` (adiabatic flame),
 :mod:`~pmodes.thermo.mixture` (Python-level mixture properties). Cantera is never imported.
+
+Note: the package attribute ``pmodes.thermo.equilibrium`` is the *function*; import kernels with
+``from pmodes.thermo.equilibrium import equilibrium_kernel, equilibrium_track, new_state`` (the import system
+finds the submodule by its dotted name).
 """
 
 from pmodes.thermo.equilibrium import FREEZE_TEMPERATURE_K, EquilibriumError, equilibrium

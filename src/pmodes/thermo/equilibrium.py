@@ -49,7 +49,6 @@ from pmodes.thermo.species import (
     N_ELEMENTS,
     N_PRODUCT_SPECIES,
     P_REF_PA,
-    PRODUCT_TABLE,
     SPECIES,
     species_table,
 )
