@@ -1,0 +1,1 @@
+"""Vehicle side of pMODES (temporary init, replaced below)."""
