@@ -1,0 +1,438 @@
+"""Gear selection, CVT ratio scheduling, launch slip and engine torque demand, one value per second.
+
+Inputs are the per-interval wheel demand of :func:`pmodes.vehicle.road_load.tractive_demand` (mean speed
+and wheel torque of each one-second interval) and a :class:`~pmodes.vehicle.Vehicle`; the output is a
+:class:`DrivelineTrace` with the gear, ratio, engine speed and engine torque demand of every second.
+
+Engine speed and torque (locked driveline)
+    omega_in = (v / r) * i,   i = gear_ratio * final_drive * gear_ratio_scale  (gearbox input speed)
+    traction (T_w > 0):  T_e = T_w / (i eta) + P_acc / omega_e
+    coasting/braking:    T_e = max(T_w eta / i, -T_fric(rpm)) + P_acc / omega_e
+    where T_fric = FMEP V_d / (4 pi) with FMEP [bar] = 0.97 + 0.15 (N/1000) + 0.05 (N/1000)^2 (Heywood,
+    *Internal Combustion Engine Fundamentals*, 1988, eq. 13.14, total friction of SI engines) bounds the
+    engine braking; the friction brakes take the rest.
+
+Launch and slip
+    If omega_in falls below the launch speed while driving (clutch: idle + 500 rpm; torque converter:
+    idle + 600 rpm x load fraction, the converter slip growing with torque), the engine runs at the
+    launch speed and the clutch / converter slips; while coasting or braking the engine is held at idle
+    (clutch open, converter slipping). So engine speed never drops below idle. During slip the engine
+    torque equals the gearbox input torque (clutch law; converter torque multiplication is neglected,
+    which slightly over-estimates engine torque on launch); the slip loss T (omega_e - omega_in) is part
+    of the driveline loss. At standstill the gearbox is in neutral (gear 0) and the engine idles.
+
+Stepped gearboxes: shift strategy (:class:`ShiftStrategy`)
+    Up- and downshift engine speeds rise linearly with the load fraction l = T_e / T_max(rpm) in [0, 1]
+    between a light-load and a full-load value; economy, normal and sport differ in those values (as
+    fractions of the span from idle to rated speed). Per second, with the current gear k:
+
+    1. overspeed: if the engine would exceed the redline, upshift at once (no dwell);
+    2. otherwise, only if at least ``min_dwell_s`` seconds passed since the last shift:
+       downshift while rpm_k < n_down(l_k) or the engine cannot give the torque (l_k > 1), provided the
+       lower gear stays below the redline; upshift while rpm_k > n_up(l_k), provided in the next gear the
+       speed stays above n_down(l) + ``hysteresis_rpm`` and the load stays below ``max_load_after_upshift``.
+
+    The conditions after a shift make an immediate shift back impossible; the dwell blocks shift chains
+    (no gear hunting). Decisions use the nominal ratios (``gear_ratio_scale`` = 1), so the scale changes
+    engine speed by the same factor in every second where neither idle nor redline limits act.
+
+CVT
+    The nominal ratio puts the engine at the lowest speed at which the required engine power is at most
+    ``cvt_power_fraction`` of the full-load power at that speed (a simple efficient operating line: low
+    speed and high load at light demand, speed rising with power), but not below ``cvt_min_rpm``, within
+    the ratio range and at most the rated speed; the scale multiplies the nominal ratio, limited so the
+    engine stays below the redline. Gear is reported as 1 while moving.
+
+Full-load torque
+    ``max_engine_torque_nm(rpm_array)`` may be passed (the engine model supplies it later); the default is
+    Leiderman's polynomial, P(x) = P_rated (c1 x + c2 x^2 - c3 x^3), x = N / N_rated, i.e.
+    T(x) = T_rated (c1 + c2 x - c3 x^2) with (1, 1, 1) for SI and (0.87, 1.13, 1) for diesel engines
+    (e.g. Genta, *Motor Vehicle Dynamics*, 1997, §4.2).
+
+Deceleration fuel cut-off
+    Off by default (the paper protocol fuels every second). When on, ``fuel_cutoff`` is True in seconds
+    with negative wheel demand, a locked driveline and engine speed above idle + 300 rpm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pmodes.jit import njit
+from pmodes.vehicle.cycles import DriveCycle
+from pmodes.vehicle.road_load import WheelDemand, tractive_demand
+from pmodes.vehicle.vehicle import Vehicle
+
+__all__ = [
+    "ShiftStrategy",
+    "DrivelineTrace",
+    "select_gears",
+    "run_driveline",
+    "default_max_engine_torque_nm",
+    "motoring_torque_nm",
+    "SHIFT_MODES",
+]
+
+SHIFT_MODES = ("economy", "normal", "sport")
+_RPM_TO_RAD_S = np.pi / 30.0
+_TORQUE_GRID_POINTS = 129
+_CUTOFF_MARGIN_RPM = 300.0
+
+
+@dataclass(frozen=True)
+class ShiftStrategy:
+    """Shift and CVT schedule. Engine-speed thresholds are fractions f of the span idle -> rated speed:
+    rpm = idle + f (rated - idle).
+
+    Parameters
+    ----------
+    mode : str
+        Label (``economy``, ``normal``, ``sport`` for the presets).
+    upshift_fraction_light, upshift_fraction_full : float
+        Upshift speed at zero and at full load.
+    downshift_fraction_light, downshift_fraction_full : float
+        Downshift speed at zero and at full load.
+    min_dwell_s : float
+        Least time between two shifts [s] (overspeed upshifts excepted).
+    hysteresis_rpm : float
+        Margin above the downshift speed required after an upshift [rpm].
+    max_load_after_upshift : float
+        Largest load fraction accepted in the gear after an upshift.
+    cvt_power_fraction : float
+        CVT: fraction of full-load power at the scheduled speed.
+    cvt_min_fraction : float
+        CVT: lowest scheduled speed, as a fraction of the span.
+    """
+
+    mode: str
+    upshift_fraction_light: float
+    upshift_fraction_full: float
+    downshift_fraction_light: float
+    downshift_fraction_full: float
+    min_dwell_s: float = 2.0
+    hysteresis_rpm: float = 100.0
+    max_load_after_upshift: float = 0.9
+    cvt_power_fraction: float = 0.75
+    cvt_min_fraction: float = 0.12
+
+    @classmethod
+    def preset(cls, mode: str) -> "ShiftStrategy":
+        """``economy`` (early upshifts, low rpm), ``normal`` or ``sport`` (late upshifts, high rpm)."""
+        presets = {
+            "economy": cls("economy", 0.18, 0.55, 0.08, 0.30, 3.0, 100.0, 0.9, 0.90, 0.08),
+            "normal": cls("normal", 0.25, 0.70, 0.11, 0.40, 2.0, 100.0, 0.9, 0.75, 0.12),
+            "sport": cls("sport", 0.38, 0.90, 0.20, 0.55, 2.0, 100.0, 0.85, 0.50, 0.25),
+        }
+        try:
+            return presets[mode]
+        except KeyError:
+            raise ValueError(f"unknown shift mode {mode!r}; choose one of {SHIFT_MODES}") from None
+
+    def thresholds_rpm(self, vehicle: Vehicle) -> tuple[float, float, float, float]:
+        """(up_light, up_full, down_light, down_full) [rpm] for a vehicle."""
+        span = vehicle.rated_speed_rpm - vehicle.idle_rpm
+        return tuple(vehicle.idle_rpm + f * span for f in (
+            self.upshift_fraction_light, self.upshift_fraction_full,
+            self.downshift_fraction_light, self.downshift_fraction_full))
+
+
+@dataclass(frozen=True, eq=False)
+class DrivelineTrace:
+    """Per-second driveline state (one entry per one-second interval of the cycle).
+
+    Attributes
+    ----------
+    time_s : interval start [s]
+    speed_mps : mean vehicle speed [m/s]
+    gear : 0 = neutral (standstill), 1..n stepped gear; CVT 1 while moving
+    total_ratio : engine (gearbox input) revolutions per wheel revolution, scale included; 0 in neutral
+    engine_speed_rpm : engine speed [rpm], >= idle
+    gearbox_input_speed_rpm : wheel-side speed at the gearbox input [rpm] (below engine speed in slip)
+    engine_torque_demand_nm : torque the engine must deliver [N m] (driveline loss on traction, accessory
+        torque included; negative when engine braking exceeds the accessory load)
+    accessory_torque_nm : accessory part of it [N m]
+    max_engine_torque_nm : full-load torque at engine speed [N m]
+    slip : clutch / converter slipping (engine speed set by launch or idle)
+    fuel_cutoff : deceleration fuel cut-off active (always False unless enabled)
+    torque_limited : demand above full-load torque (the engine cannot follow the trace that second)
+    """
+
+    time_s: np.ndarray
+    speed_mps: np.ndarray
+    gear: np.ndarray
+    total_ratio: np.ndarray
+    engine_speed_rpm: np.ndarray
+    gearbox_input_speed_rpm: np.ndarray
+    engine_torque_demand_nm: np.ndarray
+    accessory_torque_nm: np.ndarray
+    max_engine_torque_nm: np.ndarray
+    slip: np.ndarray
+    fuel_cutoff: np.ndarray
+    torque_limited: np.ndarray
+    gear_ratio_scale: float = 1.0
+    strategy: str = "normal"
+
+    @property
+    def engine_power_w(self) -> np.ndarray:
+        """Engine brake power demand [W]."""
+        return self.engine_torque_demand_nm * self.engine_speed_rpm * _RPM_TO_RAD_S
+
+    def __len__(self):
+        return int(self.time_s.size)
+
+
+def default_max_engine_torque_nm(vehicle: Vehicle):
+    """Generic full-load torque curve scaled by rated power (Leiderman polynomial, module docstring).
+
+    Returns
+    -------
+    callable
+        rpm array -> torque [N m] array (clipped at 0 above the curve's zero).
+    """
+    c1, c2, c3 = (0.87, 1.13, 1.0) if vehicle.fuel == "diesel" else (1.0, 1.0, 1.0)
+    torque_rated_nm = 1000.0 * vehicle.engine_max_power_kw / (vehicle.rated_speed_rpm * _RPM_TO_RAD_S)
+
+    def curve(rpm):
+        x = np.asarray(rpm, dtype=np.float64) / vehicle.rated_speed_rpm
+        return np.maximum(torque_rated_nm * (c1 + c2 * x - c3 * x * x), 0.0)
+
+    return curve
+
+
+def motoring_torque_nm(rpm, displacement_l):
+    """Friction torque of a motored four-stroke engine [N m], FMEP (Heywood 1988 eq. 13.14) x V_d / (4 pi)."""
+    n_k = np.asarray(rpm, dtype=np.float64) / 1000.0
+    fmep_pa = 1e5 * (0.97 + 0.15 * n_k + 0.05 * n_k * n_k)
+    return fmep_pa * displacement_l * 1e-3 / (4.0 * np.pi)
+
+
+@njit
+def _interp(x, xp, fp):
+    return np.interp(x, xp, fp)
+
+
+@njit
+def _driveline_kernel(speed_mps, wheel_torque_nm, standstill, is_cvt, ratios, cvt_min, cvt_max, scale,
+                      wheel_radius_m, efficiency, idle_rpm, rated_rpm, redline_rpm, clutch_launch, accessory_w,
+                      grid_rpm, grid_tmax, grid_tfric, thresholds, min_dwell_s, hysteresis_rpm,
+                      max_load_up, cvt_power_fraction, cvt_min_rpm, fuel_cut_enabled):
+    """Per-second gear/ratio choice and engine state (plain arrays; see the module docstring)."""
+    n = speed_mps.size
+    n_gears = ratios.size
+    up_lo, up_hi, dn_lo, dn_hi = thresholds[0], thresholds[1], thresholds[2], thresholds[3]
+    gear = np.zeros(n, np.int64)
+    total_ratio = np.zeros(n)
+    rpm_e = np.zeros(n)
+    rpm_in = np.zeros(n)
+    torque = np.zeros(n)
+    acc_torque = np.zeros(n)
+    tmax = np.zeros(n)
+    slip = np.zeros(n, np.bool_)
+    cutoff = np.zeros(n, np.bool_)
+    limited = np.zeros(n, np.bool_)
+    rad_to_rpm = 30.0 / np.pi
+    g = 0
+    since = 1e9
+    # power available on the grid (cumulative max: monotone for the CVT inversion)
+    grid_pmax = grid_tmax * grid_rpm / rad_to_rpm
+    for j in range(1, grid_pmax.size):
+        if grid_pmax[j] < grid_pmax[j - 1]:
+            grid_pmax[j] = grid_pmax[j - 1]
+    for i in range(n):
+        v = speed_mps[i]
+        tw = wheel_torque_nm[i]
+        if standstill[i] or v <= 0.0:
+            g = 0
+            rpm_e[i] = idle_rpm
+            rpm_in[i] = 0.0
+            acc_torque[i] = accessory_w / (idle_rpm / rad_to_rpm)
+            torque[i] = acc_torque[i]
+            tmax[i] = _interp(idle_rpm, grid_rpm, grid_tmax)
+            continue
+        wheel_rpm = v / wheel_radius_m * rad_to_rpm
+        if is_cvt:
+            g = 1
+            if tw > 0.0:
+                p_need = tw / wheel_radius_m * v / efficiency + accessory_w
+                k = np.searchsorted(grid_pmax * cvt_power_fraction, p_need)
+                target = grid_rpm[min(k, grid_rpm.size - 1)]
+            else:
+                target = cvt_min_rpm
+            target = min(max(target, cvt_min_rpm), rated_rpm)
+            r_nom = min(max(target / wheel_rpm, cvt_min), cvt_max)
+            # overspeed protection: the scaled ratio may not push the engine past the redline
+            r_nom = min(r_nom, max(redline_rpm / (wheel_rpm * scale), cvt_min))
+        else:
+            if g == 0:
+                g = 1
+                since = 0.0
+            else:
+                since += 1.0
+            # 1. overspeed (actual engine speed, scale included)
+            while g < n_gears and wheel_rpm * ratios[g - 1] * scale > redline_rpm:
+                g += 1
+                since = 0.0
+            if since >= min_dwell_s:
+                shifted = False
+                # 2a. downshifts (speed too low or torque not available)
+                while g > 1:
+                    rpm_g = wheel_rpm * ratios[g - 1]
+                    t_g = tw / (ratios[g - 1] * efficiency) if tw > 0.0 else 0.0
+                    load = t_g / _interp(max(rpm_g, idle_rpm), grid_rpm, grid_tmax)
+                    lf = min(max(load, 0.0), 1.0)
+                    if rpm_g < dn_lo + (dn_hi - dn_lo) * lf or load > 1.0:
+                        if wheel_rpm * ratios[g - 2] * scale <= redline_rpm:
+                            g -= 1
+                            shifted = True
+                            continue
+                    break
+                # 2b. upshifts
+                while not shifted and g < n_gears:
+                    rpm_g = wheel_rpm * ratios[g - 1]
+                    t_g = tw / (ratios[g - 1] * efficiency) if tw > 0.0 else 0.0
+                    lf = min(max(t_g / _interp(max(rpm_g, idle_rpm), grid_rpm, grid_tmax), 0.0), 1.0)
+                    if rpm_g <= up_lo + (up_hi - up_lo) * lf:
+                        break
+                    rpm_n = wheel_rpm * ratios[g]
+                    t_n = tw / (ratios[g] * efficiency) if tw > 0.0 else 0.0
+                    load_n = t_n / _interp(max(rpm_n, idle_rpm), grid_rpm, grid_tmax)
+                    lf_n = min(max(load_n, 0.0), 1.0)
+                    if rpm_n < dn_lo + (dn_hi - dn_lo) * lf_n + hysteresis_rpm or load_n > max_load_up:
+                        break
+                    g += 1
+                    since = 0.0
+                if shifted:
+                    since = 0.0
+            r_nom = ratios[g - 1]
+        r = r_nom * scale
+        n_in = wheel_rpm * r
+        # launch / slip
+        if tw > 0.0:
+            t_gear = tw / (r * efficiency)
+            if clutch_launch:
+                launch = idle_rpm + 500.0
+            else:
+                lf = min(max(t_gear / _interp(idle_rpm, grid_rpm, grid_tmax), 0.0), 1.0)
+                launch = idle_rpm + 600.0 * lf
+            launch = max(launch, idle_rpm)
+            if n_in < launch:
+                n_e = launch
+                slip[i] = True
+            else:
+                n_e = n_in
+        else:
+            if n_in < idle_rpm:
+                n_e = idle_rpm
+                slip[i] = True
+                t_gear = 0.0
+            else:
+                n_e = n_in
+                t_gear = max(tw * efficiency / r, -_interp(n_e, grid_rpm, grid_tfric))
+                if fuel_cut_enabled and n_e > idle_rpm + _CUTOFF_MARGIN_RPM:
+                    cutoff[i] = True
+        gear[i] = g
+        total_ratio[i] = r
+        rpm_e[i] = n_e
+        rpm_in[i] = n_in
+        acc_torque[i] = accessory_w / (n_e / rad_to_rpm)
+        torque[i] = t_gear + acc_torque[i]
+        tmax[i] = _interp(n_e, grid_rpm, grid_tmax)
+        limited[i] = torque[i] > tmax[i]
+    return gear, total_ratio, rpm_e, rpm_in, torque, acc_torque, tmax, slip, cutoff, limited
+
+
+
+def select_gears(speed_mps, wheel_torque_nm, vehicle: Vehicle, strategy="normal", *, standstill=None,
+                 time_s=None, gear_ratio_scale: float = 1.0, max_engine_torque_nm=None,
+                 decel_fuel_cutoff: bool = False, jit: bool = True) -> DrivelineTrace:
+    """Choose gear (or CVT ratio) and engine speed and torque demand for each second.
+
+    Parameters
+    ----------
+    speed_mps : array_like
+        Mean vehicle speed of each one-second interval [m/s] (``WheelDemand.speed_mps``).
+    wheel_torque_nm : array_like
+        Tractive torque at the wheels [N m] (negative: braking / coasting).
+    vehicle : Vehicle
+    strategy : str or ShiftStrategy
+        ``"economy"``, ``"normal"``, ``"sport"`` or a custom :class:`ShiftStrategy`.
+    standstill : array_like of bool, optional
+        Intervals at rest (default: speed == 0).
+    time_s : array_like, optional
+        Interval start times for the output (default 0, 1, 2, ...).
+    gear_ratio_scale : float
+        Multiplies every ratio (stepped gears or the CVT ratio), so engine speed moves by that factor
+        (0.8-1.2 for a +-20 % sweep); shift decisions stay those of the nominal ratios.
+    max_engine_torque_nm : callable, optional
+        rpm array -> full-load torque [N m]; default :func:`default_max_engine_torque_nm`.
+    decel_fuel_cutoff : bool
+        Report deceleration fuel cut-off (off in the paper protocol).
+    jit : bool
+        Use the compiled kernel (False runs the same code as plain Python, for reference tests).
+
+    Returns
+    -------
+    DrivelineTrace
+    """
+    if isinstance(strategy, str):
+        strategy = ShiftStrategy.preset(strategy)
+    if not gear_ratio_scale > 0.0:
+        raise ValueError(f"gear_ratio_scale must be > 0, got {gear_ratio_scale!r}")
+    speed = np.ascontiguousarray(speed_mps, dtype=np.float64)
+    torque_w = np.ascontiguousarray(wheel_torque_nm, dtype=np.float64)
+    if speed.shape != torque_w.shape or speed.ndim != 1:
+        raise ValueError("speed_mps and wheel_torque_nm must be 1-D arrays of equal length")
+    still = speed <= 0.0 if standstill is None else np.ascontiguousarray(standstill, dtype=np.bool_)
+    curve = max_engine_torque_nm or default_max_engine_torque_nm(vehicle)
+    grid_rpm = np.linspace(0.0, vehicle.redline_rpm * 1.2, _TORQUE_GRID_POINTS)
+    grid_tmax = np.ascontiguousarray(curve(grid_rpm), dtype=np.float64)
+    grid_tfric = motoring_torque_nm(grid_rpm, vehicle.engine_displacement_l)
+    up_lo, up_hi, dn_lo, dn_hi = strategy.thresholds_rpm(vehicle)
+    span = vehicle.rated_speed_rpm - vehicle.idle_rpm
+    fd = vehicle.final_drive_ratio
+    if vehicle.is_cvt:
+        ratios = np.array([vehicle.cvt_ratio_min * fd])
+        cvt_min, cvt_max = vehicle.cvt_ratio_min * fd, vehicle.cvt_ratio_max * fd
+    else:
+        ratios = np.array(vehicle.gear_ratios) * fd
+        cvt_min = cvt_max = 0.0
+    kernel = _driveline_kernel if jit else _driveline_kernel.py_func
+    out = kernel(
+        speed, torque_w, still, vehicle.is_cvt, ratios, cvt_min, cvt_max, float(gear_ratio_scale),
+        vehicle.wheel_radius_m, vehicle.driveline_efficiency, vehicle.idle_rpm, vehicle.rated_speed_rpm,
+        vehicle.redline_rpm,
+        vehicle.launch_device == "clutch", vehicle.accessory_power_w, grid_rpm, grid_tmax, grid_tfric,
+        np.array([up_lo, up_hi, dn_lo, dn_hi]), float(strategy.min_dwell_s), float(strategy.hysteresis_rpm),
+        float(strategy.max_load_after_upshift), float(strategy.cvt_power_fraction),
+        vehicle.idle_rpm + strategy.cvt_min_fraction * span, bool(decel_fuel_cutoff),
+    )
+    gear, total_ratio, rpm_e, rpm_in, torque, acc, tmax, slip, cutoff, limited = out
+    t = np.arange(speed.size, dtype=np.float64) if time_s is None else np.asarray(time_s, dtype=np.float64)
+    return DrivelineTrace(
+        time_s=t, speed_mps=speed, gear=gear, total_ratio=total_ratio, engine_speed_rpm=rpm_e,
+        gearbox_input_speed_rpm=rpm_in, engine_torque_demand_nm=torque, accessory_torque_nm=acc,
+        max_engine_torque_nm=tmax, slip=slip, fuel_cutoff=cutoff, torque_limited=limited,
+        gear_ratio_scale=float(gear_ratio_scale), strategy=strategy.mode,
+    )
+
+
+def run_driveline(cycle: DriveCycle | WheelDemand, vehicle: Vehicle, strategy="normal", *,
+                  road_grade_fraction=0.0, wind_speed_mps=0.0, **options) -> DrivelineTrace:
+    """Wheel demand of a cycle (:func:`~pmodes.vehicle.road_load.tractive_demand`) then :func:`select_gears`.
+
+    Parameters
+    ----------
+    cycle : DriveCycle or WheelDemand
+    vehicle : Vehicle
+    strategy : str or ShiftStrategy
+    road_grade_fraction, wind_speed_mps : float or array_like
+        Passed to ``tractive_demand`` (ignored when ``cycle`` is already a WheelDemand).
+    **options
+        ``gear_ratio_scale``, ``max_engine_torque_nm``, ``decel_fuel_cutoff``, ``jit`` of ``select_gears``.
+    """
+    demand = cycle if isinstance(cycle, WheelDemand) else tractive_demand(
+        cycle, vehicle, road_grade_fraction, wind_speed_mps)
+    return select_gears(demand.speed_mps, demand.wheel_torque_nm, vehicle, strategy,
+                        standstill=demand.standstill, time_s=demand.time_s, **options)
