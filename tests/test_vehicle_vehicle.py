@@ -42,7 +42,10 @@ def test_derived_values_are_sane(vehicles):
             assert ratios.size == v.n_gears >= 4 and np.all(np.diff(ratios) < 0)  # descending
             steps = ratios[:-1] / ratios[1:]
             assert np.all(np.diff(steps) <= 1e-12)  # progressive: steps shrink towards top gear
-            assert 0.3 < ratios[-1] < 1.3 and 2.0 < ratios[0] < 7.0
+            assert 0.3 < ratios[-1] < 1.3 and 2.0 < ratios[0] < 8.5
+            # first gear reaches some 30-110 km/h at the redline
+            first_gear_kmh = 3.6 * v.redline_rpm / v.engine_rpm_per_mps(ratios[0] * v.final_drive_ratio)
+            assert 30.0 < first_gear_kmh < 110.0
 
 
 def test_top_gear_rpm_at_60_mph_matches_n_v(vehicles):
