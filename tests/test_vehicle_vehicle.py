@@ -31,10 +31,10 @@ def test_derived_values_are_sane(vehicles):
         assert 2.0 < v.final_drive_ratio < 7.0
         assert v.road_load_a_n > 0 and v.road_load_c_n_per_mps2 > 0
         assert v.engine_cylinders in (3, 4, 6, 8, 10, 12) and 0.9 < v.engine_displacement_l < 7.0
-        # road load at 100 km/h of a passenger vehicle: some 300-900 N
+        # road load at 100 km/h of a passenger car to an off-road pickup: some 300-1,300 N
         speed = 100 / 3.6
         force = v.road_load_a_n + v.road_load_b_n_per_mps * speed + v.road_load_c_n_per_mps2 * speed**2
-        assert 250 < force < 1000, v.vehicle_id
+        assert 300 < force < 1300, v.vehicle_id
         if v.is_cvt:
             assert v.gear_ratios == () and 0.3 < v.cvt_ratio_min < v.cvt_ratio_max < 5.0
         else:
