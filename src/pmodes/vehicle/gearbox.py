@@ -27,13 +27,16 @@ Stepped gearboxes: shift strategy (:class:`ShiftStrategy`)
     fractions of the span from idle to rated speed). Per second, with the current gear k:
 
     1. overspeed: if the engine would exceed the redline, upshift at once (no dwell);
-    2. otherwise, only if at least ``min_dwell_s`` seconds passed since the last shift:
+    2. otherwise, only if at least ``min_dwell_s`` seconds passed since the last shift (twice that when the
+       shift would reverse the direction of the last one):
        downshift while rpm_k < n_down(l_k) or the engine cannot give the torque (l_k > 1), provided the
        lower gear stays below the redline; upshift while rpm_k > n_up(l_k), provided in the next gear the
        speed stays above n_down(l) + ``hysteresis_rpm`` and the load stays below ``max_load_after_upshift``.
 
-    The conditions after a shift make an immediate shift back impossible; the dwell blocks shift chains
-    (no gear hunting). Decisions use the nominal ratios (``gear_ratio_scale`` = 1), so the scale changes
+    The load l of the thresholds comes from the wheel torque demand passed through a first-order filter
+    (``load_filter_s``); the torque check (l > 1) and the load after an upshift use the unfiltered demand.
+    The conditions after a shift make an immediate shift back impossible; the dwell and the longer
+    reversal dwell block shift chains and up-down-up sequences (no gear hunting). Decisions use the nominal ratios (``gear_ratio_scale`` = 1), so the scale changes
     engine speed by the same factor in every second where neither idle nor redline limits act.
 
 CVT
@@ -104,6 +107,10 @@ class ShiftStrategy:
         CVT: fraction of full-load power at the scheduled speed.
     cvt_min_fraction : float
         CVT: lowest scheduled speed, as a fraction of the span.
+    load_filter_s : float
+        Time constant [s] of the first-order filter on the wheel torque demand that sets the load
+        fraction of the shift thresholds (the 1 Hz trace's second-to-second throttle noise would
+        otherwise cause tip-in/tip-out shift pairs).
     """
 
     mode: str
@@ -116,6 +123,7 @@ class ShiftStrategy:
     max_load_after_upshift: float = 0.9
     cvt_power_fraction: float = 0.75
     cvt_min_fraction: float = 0.12
+    load_filter_s: float = 2.0
 
     @classmethod
     def preset(cls, mode: str) -> "ShiftStrategy":
@@ -217,7 +225,7 @@ def _interp(x, xp, fp):
 def _driveline_kernel(speed_mps, wheel_torque_nm, standstill, is_cvt, ratios, cvt_min, cvt_max, scale,
                       wheel_radius_m, efficiency, idle_rpm, rated_rpm, redline_rpm, clutch_launch, accessory_w,
                       grid_rpm, grid_tmax, grid_tfric, thresholds, min_dwell_s, hysteresis_rpm,
-                      max_load_up, cvt_power_fraction, cvt_min_rpm, fuel_cut_enabled):
+                      max_load_up, cvt_power_fraction, cvt_min_rpm, fuel_cut_enabled, filter_alpha):
     """Per-second gear/ratio choice and engine state (plain arrays; see the module docstring)."""
     n = speed_mps.size
     n_gears = ratios.size
@@ -235,6 +243,8 @@ def _driveline_kernel(speed_mps, wheel_torque_nm, standstill, is_cvt, ratios, cv
     rad_to_rpm = 30.0 / np.pi
     g = 0
     since = 1e9
+    last_dir = 0
+    tw_filt = 0.0
     # power available on the grid (cumulative max: monotone for the CVT inversion)
     grid_pmax = grid_tmax * grid_rpm / rad_to_rpm
     for j in range(1, grid_pmax.size):
@@ -245,6 +255,7 @@ def _driveline_kernel(speed_mps, wheel_torque_nm, standstill, is_cvt, ratios, cv
         tw = wheel_torque_nm[i]
         if standstill[i] or v <= 0.0:
             g = 0
+            tw_filt = 0.0
             rpm_e[i] = idle_rpm
             rpm_in[i] = 0.0
             acc_torque[i] = accessory_w / (idle_rpm / rad_to_rpm)
@@ -268,20 +279,23 @@ def _driveline_kernel(speed_mps, wheel_torque_nm, standstill, is_cvt, ratios, cv
             if g == 0:
                 g = 1
                 since = 0.0
+                last_dir = 0
             else:
                 since += 1.0
+            tw_filt += filter_alpha * (max(tw, 0.0) - tw_filt)
             # 1. overspeed (actual engine speed, scale included)
             while g < n_gears and wheel_rpm * ratios[g - 1] * scale > redline_rpm:
                 g += 1
                 since = 0.0
+                last_dir = 1
             if since >= min_dwell_s:
                 shifted = False
                 # 2a. downshifts (speed too low or torque not available)
-                while g > 1:
+                while g > 1 and (last_dir != 1 or since >= 2.0 * min_dwell_s):
                     rpm_g = wheel_rpm * ratios[g - 1]
-                    t_g = tw / (ratios[g - 1] * efficiency) if tw > 0.0 else 0.0
-                    load = t_g / _interp(max(rpm_g, idle_rpm), grid_rpm, grid_tmax)
-                    lf = min(max(load, 0.0), 1.0)
+                    t_max_g = _interp(max(rpm_g, idle_rpm), grid_rpm, grid_tmax)
+                    load = (tw / (ratios[g - 1] * efficiency) if tw > 0.0 else 0.0) / t_max_g
+                    lf = min(max(tw_filt / (ratios[g - 1] * efficiency) / t_max_g, 0.0), 1.0)
                     if rpm_g < dn_lo + (dn_hi - dn_lo) * lf or load > 1.0:
                         if wheel_rpm * ratios[g - 2] * scale <= redline_rpm:
                             g -= 1
@@ -289,22 +303,24 @@ def _driveline_kernel(speed_mps, wheel_torque_nm, standstill, is_cvt, ratios, cv
                             continue
                     break
                 # 2b. upshifts
-                while not shifted and g < n_gears:
+                while not shifted and g < n_gears and (last_dir != -1 or since >= 2.0 * min_dwell_s):
                     rpm_g = wheel_rpm * ratios[g - 1]
-                    t_g = tw / (ratios[g - 1] * efficiency) if tw > 0.0 else 0.0
-                    lf = min(max(t_g / _interp(max(rpm_g, idle_rpm), grid_rpm, grid_tmax), 0.0), 1.0)
+                    t_max_g = _interp(max(rpm_g, idle_rpm), grid_rpm, grid_tmax)
+                    lf = min(max(tw_filt / (ratios[g - 1] * efficiency) / t_max_g, 0.0), 1.0)
                     if rpm_g <= up_lo + (up_hi - up_lo) * lf:
                         break
                     rpm_n = wheel_rpm * ratios[g]
-                    t_n = tw / (ratios[g] * efficiency) if tw > 0.0 else 0.0
-                    load_n = t_n / _interp(max(rpm_n, idle_rpm), grid_rpm, grid_tmax)
-                    lf_n = min(max(load_n, 0.0), 1.0)
+                    t_max_n = _interp(max(rpm_n, idle_rpm), grid_rpm, grid_tmax)
+                    load_n = (tw / (ratios[g] * efficiency) if tw > 0.0 else 0.0) / t_max_n
+                    lf_n = min(max(tw_filt / (ratios[g] * efficiency) / t_max_n, 0.0), 1.0)
                     if rpm_n < dn_lo + (dn_hi - dn_lo) * lf_n + hysteresis_rpm or load_n > max_load_up:
                         break
                     g += 1
                     since = 0.0
+                    last_dir = 1
                 if shifted:
                     since = 0.0
+                    last_dir = -1
             r_nom = ratios[g - 1]
         r = r_nom * scale
         n_in = wheel_rpm * r
@@ -407,6 +423,7 @@ def select_gears(speed_mps, wheel_torque_nm, vehicle: Vehicle, strategy="normal"
         np.array([up_lo, up_hi, dn_lo, dn_hi]), float(strategy.min_dwell_s), float(strategy.hysteresis_rpm),
         float(strategy.max_load_after_upshift), float(strategy.cvt_power_fraction),
         vehicle.idle_rpm + strategy.cvt_min_fraction * span, bool(decel_fuel_cutoff),
+        1.0 / (1.0 + float(strategy.load_filter_s)),
     )
     gear, total_ratio, rpm_e, rpm_in, torque, acc, tmax, slip, cutoff, limited = out
     t = np.arange(speed.size, dtype=np.float64) if time_s is None else np.asarray(time_s, dtype=np.float64)
