@@ -68,7 +68,7 @@ Engine size
 Turbocharging
     No column says it. Diesel rows are turbocharged (all current light-duty diesels are); a gasoline engine
     is taken as turbocharged when its specific power exceeds 75 kW/L (:data:`TURBO_SPECIFIC_POWER_KW_PER_L`;
-    about the highest specific power of naturally aspirated series engines, 170 gasoline rows are above).
+    about the highest specific power of naturally aspirated series engines; 165 of the 311 gasoline rows are above).
 """
 
 from __future__ import annotations
