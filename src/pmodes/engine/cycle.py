@@ -34,6 +34,7 @@ from pmodes.jit import njit, njit_parallel
 from pmodes.engine.combustion import burn_duration_deg, wiebe_angle_at_fraction, wiebe_burned_fraction
 from pmodes.engine.emissions import (
     HC_ESCAPE_FRACTION,
+    HC_OXIDATION_CO_YIELD,
     HC_POST_OXIDATION_FRACTION,
     co_relaxation_rate_per_s,
     co_step,
@@ -140,6 +141,7 @@ OUTPUT_FIELDS = (
     "pmep_bar",
     "fmep_bar",
     "bmep_bar",
+    "gross_indicated_torque_nm",
     "indicated_torque_nm",
     "brake_torque_nm",
     "brake_power_kw",
@@ -753,6 +755,10 @@ def simulate_point(inputs, params, table, out, trace):
         hc_frac = crevice_unburned_fraction(p_max, crevice_frac * v_c, t_wall, mw_u, m_total)
         hc_frac *= HC_ESCAPE_FRACTION * (1.0 - HC_POST_OXIDATION_FRACTION)
     hc_mol_c1 = hc_frac * n_f * fuel_atoms[0]  # unburned fuel carbon escaping, as C1
+    # crevice gas oxidised after the flame leaves part of its carbon as CO (Heywood §11.3-11.4)
+    if firing:
+        oxidised_frac = hc_frac / (1.0 - HC_POST_OXIDATION_FRACTION) * HC_POST_OXIDATION_FRACTION
+        co_mol += HC_OXIDATION_CO_YIELD * oxidised_frac * n_f * fuel_atoms[0]
     c_total = b_u[0]
     co2_mol = max(c_total - co_mol - hc_mol_c1, 0.0) if firing else n_u[I_CO2]
     cycles_per_s = n_cyl * rpm / 120.0
@@ -762,6 +768,7 @@ def simulate_point(inputs, params, table, out, trace):
     out[O_PMEP_BAR] = pmep * 1e-5
     out[O_FMEP_BAR] = fmep * 1e-5
     out[O_BMEP_BAR] = bmep * 1e-5
+    out[O_GROSS_INDICATED_TORQUE_NM] = imep_g * v_total / (4.0 * math.pi)
     out[O_INDICATED_TORQUE_NM] = torque_i
     out[O_BRAKE_TORQUE_NM] = torque_b
     out[O_BRAKE_POWER_KW] = power_w * 1e-3

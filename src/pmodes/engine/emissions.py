@@ -21,6 +21,8 @@ from pmodes.jit import njit
 R_UNIVERSAL = 8.314462618
 HC_ESCAPE_FRACTION = 0.7
 HC_POST_OXIDATION_FRACTION = 0.6
+# Fraction of the carbon of post-flame-oxidised crevice gas that stays as CO at exhaust-valve opening.
+HC_OXIDATION_CO_YIELD = 0.5
 
 
 @njit
