@@ -48,7 +48,7 @@ def rated_exhaust_flow_kg_per_s(engine: EngineGeometry, fuel: Fuel) -> float:
 
 
 def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_OCTANE, *, step_deg: float = 1.0,
-                      n_slices: int = 8, chemistry_substeps: int = 2) -> np.ndarray:
+                      n_slices: int = 6, chemistry_substeps: int = 2) -> np.ndarray:
     """The PARAM_FIELDS vector of one engine and fuel (typed parameters for the kernels)."""
     if not (0.05 <= step_deg <= 5.0):
         raise ValueError(f"step_deg must be within 0.05-5 deg, got {step_deg!r}")
@@ -137,7 +137,8 @@ def build_inputs(n_points=None, **fields) -> np.ndarray:
     _validate("fuel_mass_kg", col["fuel_mass_kg"], lower=0.0, allowed="a mass >= 0 (0 = motoring)")
     _validate("specific_humidity_kg_per_kg", col["specific_humidity_kg_per_kg"], lower=0.0, upper=0.1,
               allowed="0 <= humidity <= 0.1 kg water per kg dry air")
-    _validate("residual_fraction", col["residual_fraction"], lower=0.0, upper=0.5, allowed="0 <= fraction <= 0.5")
+    _validate("internal_egr_fraction", col["internal_egr_fraction"], lower=0.0, upper=0.5,
+              allowed="0 <= fraction <= 0.5")
     _validate("inlet_pressure_pa", col["inlet_pressure_pa"], lower=5.0e3, upper=5.0e5, allowed="5 kPa-500 kPa")
     _validate("inlet_temperature_k", col["inlet_temperature_k"], lower=200.0, upper=450.0, allowed="200-450 K")
     _validate("spark_advance_deg_btdc", col["spark_advance_deg_btdc"], lower=-30.0, upper=70.0,
@@ -169,7 +170,7 @@ def simulate(
     fuel_mass_kg,
     *,
     specific_humidity_kg_per_kg=0.0,
-    residual_fraction=0.05,
+    internal_egr_fraction=0.0,
     inlet_pressure_pa=STANDARD_PRESSURE_PA,
     inlet_temperature_k=298.15,
     spark_advance_deg_btdc=25.0,
@@ -180,7 +181,7 @@ def simulate(
     engine: EngineGeometry = SI_2L_4CYL_PFI,
     fuel: Fuel = ISO_OCTANE,
     step_deg: float = 1.0,
-    n_slices: int = 8,
+    n_slices: int = 6,
     chemistry_substeps: int = 2,
     raise_on_failure: bool = True,
 ) -> dict[str, np.ndarray]:
@@ -194,8 +195,10 @@ def simulate(
         Trapped dry air and fuel per cylinder per cycle [kg]. ``fuel_mass_kg = 0`` is a motored cycle.
     specific_humidity_kg_per_kg : array_like
         Water vapour per dry air [kg/kg].
-    residual_fraction : array_like
-        Internal EGR / residual mass fraction of the trapped charge [-].
+    internal_egr_fraction : array_like
+        Internal EGR from valve timing, a mass fraction of fresh charge + EGR [-]. The gas left in the
+        clearance volume (from p_exh, V_c and ``residual_temperature_k``) is added by the model; the total is
+        the output ``residual_fraction``.
     inlet_pressure_pa, inlet_temperature_k : array_like
         Intake-manifold state; the charge is heated by ``INTAKE_HEATING_K`` before mixing with the residual.
     spark_advance_deg_btdc : array_like
@@ -221,7 +224,7 @@ def simulate(
         air_mass_kg=air_mass_kg,
         fuel_mass_kg=fuel_mass_kg,
         specific_humidity_kg_per_kg=specific_humidity_kg_per_kg,
-        residual_fraction=residual_fraction,
+        internal_egr_fraction=internal_egr_fraction,
         inlet_pressure_pa=inlet_pressure_pa,
         inlet_temperature_k=inlet_temperature_k,
         spark_advance_deg_btdc=spark_advance_deg_btdc,
@@ -258,11 +261,11 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     engine = kwargs.pop("engine", SI_2L_4CYL_PFI)
     fuel = kwargs.pop("fuel", ISO_OCTANE)
     step_deg = kwargs.pop("step_deg", 1.0)
-    n_slices = kwargs.pop("n_slices", 8)
+    n_slices = kwargs.pop("n_slices", 6)
     chemistry_substeps = kwargs.pop("chemistry_substeps", 2)
     kwargs.setdefault("compression_ratio", engine.compression_ratio)
     kwargs.setdefault("wall_temperature_k", engine.wall_temperature_k)
-    defaults = dict(specific_humidity_kg_per_kg=0.0, residual_fraction=0.05, inlet_pressure_pa=STANDARD_PRESSURE_PA,
+    defaults = dict(specific_humidity_kg_per_kg=0.0, internal_egr_fraction=0.0, inlet_pressure_pa=STANDARD_PRESSURE_PA,
                     inlet_temperature_k=298.15, spark_advance_deg_btdc=25.0, residual_temperature_k=1000.0,
                     ambient_pressure_pa=STANDARD_PRESSURE_PA)
     for key, value in defaults.items():
@@ -282,4 +285,5 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     if out[cycle.OUT["status"]] != cycle.STATUS_OK:
         raise SimulationError(f"operating point failed with kernel status {out[cycle.OUT['status']]}")
     outputs = {name: float(out[cycle.OUT[name]]) for name in OUTPUT_FIELDS}
-    return outputs, {name: trace[:, i] for i, name in enumerate(cycle.TRACE_FIELDS)}
+    rows = np.isfinite(trace[:, 0])  # the grid is coarser outside combustion, so fewer rows are filled
+    return outputs, {name: trace[rows, i] for i, name in enumerate(cycle.TRACE_FIELDS)}

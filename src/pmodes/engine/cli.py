@@ -19,7 +19,8 @@ def add_parser(subparsers) -> None:
     fuel.add_argument("--fuel-mass-mg", type=float, help="fuel per cylinder per cycle [mg] (0 = motoring)")
     fuel.add_argument("--phi", type=float, default=1.0, help="equivalence ratio (default 1.0)")
     p.add_argument("--specific-humidity-g-per-kg", type=float, default=0.0, help="water per dry air [g/kg]")
-    p.add_argument("--residual-fraction", type=float, default=0.05, help="internal EGR/residual mass fraction")
+    p.add_argument("--internal-egr-fraction", type=float, default=0.0,
+                   help="internal EGR from valve timing, mass fraction (the clearance residual is added)")
     p.add_argument("--residual-temperature-k", type=float, default=1000.0, help="residual gas temperature [K]")
     p.add_argument("--spark-advance-deg", type=float, default=25.0, help="spark timing [deg BTDC]")
     p.add_argument("--compression-ratio", type=float, help="compression ratio (default: the engine's)")
@@ -56,7 +57,7 @@ def run(args) -> int:
             air_mass_kg=air_mass,
             fuel_mass_kg=fuel_mass,
             specific_humidity_kg_per_kg=args.specific_humidity_g_per_kg * 1e-3,
-            residual_fraction=args.residual_fraction,
+            internal_egr_fraction=args.internal_egr_fraction,
             inlet_pressure_pa=p_in,
             inlet_temperature_k=args.inlet_temperature_k,
             spark_advance_deg_btdc=args.spark_advance_deg,

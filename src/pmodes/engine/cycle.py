@@ -51,11 +51,12 @@ from pmodes.engine.heat_transfer import woschni_coefficient_w_per_m2_k
 from pmodes.engine.mixture import (
     accumulate_product_coefficients,
     mixture_cp_over_r,
+    poly_cp_over_r,
     mixture_u_cv_over_r,
     species_cp_over_r,
     species_u_over_r,
 )
-from pmodes.thermo.equilibrium import equilibrium_kernel, equilibrium_track
+from pmodes.thermo.equilibrium import equilibrium_kernel, equilibrium_track_tol, predict_state
 from pmodes.thermo.species import (
     DRY_AIR_MOLE_FRACTIONS,
     ELEMENT_MATRIX,
@@ -74,6 +75,7 @@ from pmodes.thermo.species import (
 
 R_UNIVERSAL = 8.314462618
 T_REF_K = 298.15
+DEG = math.pi / 180.0
 N_PRODUCTS = 12
 I_FUEL = 12
 # Below this burned-gas temperature the mean burned composition is frozen (pmodes.thermo freeze temperature).
@@ -86,6 +88,13 @@ KINETICS_FREEZE_K = 1800.0
 # which is complete combustion for lean mixtures and the water-gas-shift mix for rich ones.
 RESIDUAL_EQUILIBRIUM_K = 1500.0
 MIN_BURNED_FRACTION_FOR_RECOVERY = 0.05
+# Acceptance tolerances of the warm-started equilibrium tracking (relative element-balance residual after a
+# Newton step): the mean burned zone sets the energy, the elements only their radicals for NO and CO.
+MEAN_ZONE_TOLERANCE = 1e-5
+ELEMENT_TOLERANCE = 1e-4
+# Outside combustion (before the spark and once the elements are below KINETICS_FREEZE_K) the smooth
+# compression and expansion are integrated with this multiple of the crank-angle step.
+COARSE_STEP_FACTOR = 2.0
 
 # Per-point inputs, one column each (units in the names).
 INPUT_FIELDS = (
@@ -93,7 +102,7 @@ INPUT_FIELDS = (
     "air_mass_kg",  # trapped dry air per cylinder per cycle
     "fuel_mass_kg",  # trapped fuel per cylinder per cycle
     "specific_humidity_kg_per_kg",  # water vapour per dry air
-    "residual_fraction",  # internal EGR/residual mass fraction of the trapped charge
+    "internal_egr_fraction",  # internal EGR from valve timing, mass fraction of fresh charge + EGR
     "inlet_pressure_pa",
     "inlet_temperature_k",
     "spark_advance_deg_btdc",
@@ -173,6 +182,7 @@ OUTPUT_FIELDS = (
     "hc_g_per_s",
     "co2_g_per_s",
     "equivalence_ratio",
+    "residual_fraction",  # total residual (clearance volume + internal EGR), mass fraction of the charge
     "ivc_temperature_k",
     "ivc_pressure_bar",
     "fuel_energy_j",
@@ -180,6 +190,7 @@ OUTPUT_FIELDS = (
     "closed_cycle_work_j",
     "sensible_energy_change_j",
     "energy_closure_error",
+    "equilibrium_iterations",  # Newton iterations spent in equilibrium solves (a cost diagnostic)
     "status",
 )
 N_OUTPUTS = len(OUTPUT_FIELDS)
@@ -207,15 +218,11 @@ STATUS_EQUILIBRIUM_FAILED = 1.0
 STATUS_TEMPERATURE_FAILED = 2.0
 
 @njit
-def _temperature_from_energy(u_target_over_r, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_products,
-                             n_b, fuel_moles, x_b, table, t_guess):
-    """Invert U(T) of the (1-x_b) unburned + x_b burned mixture by Newton; returns (T, C_v/R) or (NaN, 0)."""
+def _temperature_from_energy(u_target_over_r, c_low, c_high, t_mid, n_products, fuel_moles, table, t_guess):
+    """Invert U(T) of a lumped mixture (product polynomial + fuel vapour) by Newton; NaN on failure."""
     t = t_guess
     for _ in range(30):
-        u_un, cv_un = mixture_u_cv_over_r(c_u_low, c_u_high, t_mid, n_u_products, table, I_FUEL, fuel_moles, t)
-        u_bu, cv_bu = mixture_u_cv_over_r(c_b_low, c_b_high, t_mid, n_b, table, I_FUEL, 0.0, t)
-        u = (1.0 - x_b) * u_un + x_b * u_bu
-        cv = (1.0 - x_b) * cv_un + x_b * cv_bu
+        u, cv = mixture_u_cv_over_r(c_low, c_high, t_mid, n_products, table, I_FUEL, fuel_moles, t)
         dt = (u - u_target_over_r) / cv
         if dt > 400.0:
             dt = 400.0
@@ -225,25 +232,29 @@ def _temperature_from_energy(u_target_over_r, c_u_low, c_u_high, c_b_low, c_b_hi
         if t < 150.0:
             t = 150.0
         if abs(dt) < 1e-7 * t:
-            return t, cv
-    return math.nan, 0.0
+            return t
+    return math.nan
 
 
 @njit
-def _flame_temperature(table, h_reactants_over_r, b, p_pa, state, x_out, t_guess):
+def _flame_temperature(table, h_reactants_over_r, b, p_pa, state, x_out, t_guess, t_state):
     """Constant-pressure adiabatic flame temperature of reactants with enthalpy H/R and elements b.
 
     Secant iteration on f(T) = H_products(T) - H_reactants, with the equilibrium products re-tracked
-    (warm state) at every iterate; the first slope is the frozen c_p. Returns NaN when equilibrium fails.
+    (warm state, last solved at ``t_state`` and ``p_pa``) at every iterate; the first slope is the frozen
+    c_p. Returns NaN when equilibrium fails.
     """
+    t_solved = t_state
     t0 = t_guess
     f0 = 0.0
     slope = 0.0
     t_prev = t_guess
     for iteration in range(20):
-        it = equilibrium_track(table, t0, p_pa, b, state, x_out, 2)
+        predict_state(table, state, t_solved, p_pa, t0, p_pa, x_out)
+        it = equilibrium_track_tol(table, t0, p_pa, b, state, x_out, 2, MEAN_ZONE_TOLERANCE)
         if it < 0:
             return math.nan
+        t_solved = t0
         n_total = _total_moles_from_fractions(b, x_out)
         h = 0.0
         cp = 0.0
@@ -318,7 +329,7 @@ def simulate_point(inputs, params, table, out, trace):
     m_air = inputs[1]
     m_fuel = inputs[2]
     omega_h = inputs[3]
-    x_res = inputs[4]
+    x_egr = inputs[4]
     p_in = inputs[5]
     t_in = inputs[6]
     spark_btdc = inputs[7]
@@ -375,29 +386,37 @@ def simulate_point(inputs, params, table, out, trace):
     _element_amounts(table, n_fresh, n_f, fuel_atoms, b_fresh)
     eq_state = np.full(6, np.nan)
     x_work = np.zeros(N_PRODUCTS)
-    # residual gas: products of the fresh charge (air itself when motoring)
+    # residual gas: products of the fresh charge (air itself when motoring). Its mass is the gas left in
+    # the clearance volume at exhaust TDC, p_exh V_c M / (R T_res), plus the internal EGR of the valve
+    # timing (a mass fraction of fresh charge + EGR), so a higher compression ratio or a lower exhaust-to-
+    # inlet pressure ratio traps less residual, as in a real engine (Heywood §6.4).
     m_fresh = m_air + m_water + m_fuel
-    m_res = x_res / (1.0 - x_res) * m_fresh
+    x_res_gas = np.zeros(N_PRODUCTS)
+    if firing:
+        it = equilibrium_kernel(table, RESIDUAL_EQUILIBRIUM_K, 1.0e5, b_fresh, eq_state, x_work)
+        if it < 0:
+            out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
+            return
+        for j in range(N_PRODUCTS):
+            x_res_gas[j] = x_work[j]
+    else:
+        n_fr_tot = 0.0
+        for j in range(N_PRODUCTS):
+            n_fr_tot += n_fresh[j]
+        for j in range(N_PRODUCTS):
+            x_res_gas[j] = n_fresh[j] / n_fr_tot
+    mw_res = 0.0
+    for j in range(N_PRODUCTS):
+        mw_res += x_res_gas[j] * MOLAR_MASS_KG_PER_MOL[j]
+    flow_estimate = m_fresh * n_cyl * rpm / 120.0
+    p_exh_estimate = p_amb + k_bp * flow_estimate * flow_estimate * t_res / p_amb
+    m_clearance = p_exh_estimate * v_c * mw_res / (R_UNIVERSAL * t_res)
+    m_egr = x_egr / (1.0 - x_egr) * m_fresh
+    m_res = m_clearance + m_egr
+    x_res = m_res / (m_fresh + m_res)
     n_res = np.zeros(N_PRODUCTS)
-    if m_res > 0.0:
-        if firing:
-            it = equilibrium_kernel(table, RESIDUAL_EQUILIBRIUM_K, 1.0e5, b_fresh, eq_state, x_work)
-            if it < 0:
-                out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
-                return
-            mw_res = 0.0
-            for j in range(N_PRODUCTS):
-                mw_res += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
-            for j in range(N_PRODUCTS):
-                n_res[j] = x_work[j] * m_res / mw_res
-        else:
-            mw_fr = 0.0
-            n_fr_tot = 0.0
-            for j in range(N_PRODUCTS):
-                mw_fr += n_fresh[j] * MOLAR_MASS_KG_PER_MOL[j]
-                n_fr_tot += n_fresh[j]
-            for j in range(N_PRODUCTS):
-                n_res[j] = n_fresh[j] * m_res / mw_fr
+    for j in range(N_PRODUCTS):
+        n_res[j] = x_res_gas[j] * m_res / mw_res
     n_u = n_fresh + n_res  # unburned-zone product-species moles (fuel kept apart)
     n_u_total = 0.0
     for j in range(N_PRODUCTS):
@@ -444,10 +463,7 @@ def simulate_point(inputs, params, table, out, trace):
     n_b_total = n_u_total  # overwritten at ignition when firing
 
     # ---- crank-angle grid -------------------------------------------------------------------------------
-    n_steps = int(math.ceil((evo - ivc) / step_nominal - 1e-9))
-    dtheta_deg = (evo - ivc) / n_steps
-    dtheta = dtheta_deg * math.pi / 180.0
-    dt_s = dtheta / omega_rad_s
+    n_steps_max = int(math.ceil((evo - ivc) / step_nominal - 1e-9))
 
     theta_start = -spark_btdc
     duration = math.nan
@@ -462,6 +478,10 @@ def simulate_point(inputs, params, table, out, trace):
     slice_x = np.zeros((n_slices, N_PRODUCTS))
     slice_state = np.full((n_slices, 6), np.nan)
     slice_mw = np.zeros(n_slices)
+    slice_t_solved = np.zeros(n_slices)  # (T, p) of each element's last equilibrium solve
+    slice_p_solved = np.zeros(n_slices)
+    t_b_solved = 0.0
+    p_b_solved = 0.0
     reactants = np.zeros(N_PRODUCTS + 1)
     for j in range(N_PRODUCTS + 1):
         reactants[j] = n_all[j]
@@ -485,7 +505,18 @@ def simulate_point(inputs, params, table, out, trace):
     v_ref = v_ivc
     n_poly = 1.32
 
-    record = trace.shape[0] > n_steps
+    k_u = np.zeros(4)
+    k_w = np.zeros(4)
+    k_q = np.zeros(4)
+    c_low = np.zeros(7)
+    c_high = np.zeros(7)
+    n_products_mix = n_u_total
+    fuel_mix = n_f
+    n_mix = n_u_total_with_fuel
+    v = v_ivc
+    dv = 0.0
+    area = 0.0
+    record = trace.shape[0] > n_steps_max
     if record:
         trace[0, 0] = ivc
         trace[0, 1] = p_ivc
@@ -495,7 +526,22 @@ def simulate_point(inputs, params, table, out, trace):
         trace[0, 5] = 0.0
         trace[0, 6] = math.nan
     theta_deg = ivc
-    for step in range(n_steps):
+    step = -1
+    n_eq_iter = 0
+    chemistry_active = False
+    while theta_deg < evo - 1e-9:
+        step += 1
+        # fine steps from 10 deg before the spark while the charge burns or the elements still react
+        fine = firing and theta_deg > theta_start - 10.0 and (
+            (not ignited) or theta_deg < theta_start + duration or chemistry_active
+        )
+        dtheta_deg = step_nominal if fine else COARSE_STEP_FACTOR * step_nominal
+        if theta_deg + dtheta_deg > evo - 1e-9:
+            dtheta_deg = evo - theta_deg
+        elif firing and (not ignited) and theta_deg < theta_start - 10.0 and theta_deg + dtheta_deg > theta_start - 10.0:
+            dtheta_deg = theta_start - 10.0 - theta_deg  # land on the start of the fine region
+        dtheta = dtheta_deg * DEG
+        dt_s = dtheta / omega_rad_s
         # ignition: the burn duration from the spark-time unburned state
         if firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
             # water mole fraction of the fresh charge, weighted (physics.md §6)
@@ -505,7 +551,9 @@ def simulate_point(inputs, params, table, out, trace):
             ignited = True
             t_u = t
             # burned products at the adiabatic flame temperature seed the burned-gas composition
-            t_ad = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p, eq_state, x_b_eq, 2500.0)
+            t_ad = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p, eq_state, x_b_eq, 2500.0, 2500.0)
+            t_b_solved = t_ad
+            p_b_solved = p
             if not (t_ad > 0.0):
                 out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                 return
@@ -516,75 +564,77 @@ def simulate_point(inputs, params, table, out, trace):
             accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
 
         # ---- RK4 on (U, W, Q_w) ------------------------------------------------------------------------
+        # Woschni coefficient once per step from the step-start state (it varies slowly with angle).
+        v_start = cylinder_volume_m3(theta_deg * DEG, bore, stroke, rod, r_c)
+        p_mot = p_ref * math.exp(n_poly * math.log(v_ref / v_start))
+        x_b_start = wiebe_burned_fraction(theta_deg, theta_start, duration) if ignited else 0.0
+        h_coef = woschni_coefficient_w_per_m2_k(
+            bore, p, t, mean_piston_speed, v_d, t_ref, p_ref, v_ref, p_mot, ignited and x_b_start > 0.0
+        )
+        hq = h_coef / omega_rad_s
         u0 = u_state
-        k_u = np.zeros(4)
-        k_w = np.zeros(4)
-        k_q = np.zeros(4)
         t_stage = t
         for s in range(4):
             if s == 0:
-                frac = 0.0
+                th = theta_deg
                 u_s = u0
-            elif s == 1 or s == 2:
-                frac = 0.5
-                u_s = u0 + 0.5 * dtheta * k_u[s - 1]
+            elif s == 1:
+                th = theta_deg + 0.5 * dtheta_deg
+                u_s = u0 + 0.5 * dtheta * k_u[0]
+            elif s == 2:
+                u_s = u0 + 0.5 * dtheta * k_u[1]
             else:
-                frac = 1.0
+                th = theta_deg + dtheta_deg
                 u_s = u0 + dtheta * k_u[2]
-            th = theta_deg + frac * dtheta_deg
-            th_rad = th * math.pi / 180.0
-            x_b = 0.0
-            if ignited:
-                x_b = wiebe_burned_fraction(th, theta_start, duration)
-            t_stage, _cv = _temperature_from_energy(
-                u_s, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_total, n_b_total, n_f, x_b, table, t_stage
-            )
+            if s != 2:  # stages 1 and 2 share the mid-step angle
+                th_rad = th * DEG
+                x_b = wiebe_burned_fraction(th, theta_start, duration) if ignited else 0.0
+                for c in range(7):
+                    c_low[c] = (1.0 - x_b) * c_u_low[c] + x_b * c_b_low[c]
+                    c_high[c] = (1.0 - x_b) * c_u_high[c] + x_b * c_b_high[c]
+                n_products_mix = (1.0 - x_b) * n_u_total + x_b * n_b_total
+                fuel_mix = (1.0 - x_b) * n_f
+                v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
+                dv = cylinder_volume_derivative_m3_per_rad(th_rad, bore, stroke, rod)
+                area = heat_transfer_area_m2(th_rad, bore, stroke, rod, r_c, head_factor)
+                n_mix = n_products_mix + fuel_mix
+            t_stage = _temperature_from_energy(u_s, c_low, c_high, t_mid, n_products_mix, fuel_mix, table, t_stage)
             if not (t_stage > 0.0):
                 out[O_STATUS] = STATUS_TEMPERATURE_FAILED
                 return
-            v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
-            dv = cylinder_volume_derivative_m3_per_rad(th_rad, bore, stroke, rod)
-            n_mix = (1.0 - x_b) * n_u_total_with_fuel + x_b * n_b_total
             p_s = n_mix * R_UNIVERSAL * t_stage / v
-            p_mot = p_ref * (v_ref / v) ** n_poly
-            h_coef = woschni_coefficient_w_per_m2_k(
-                bore, p_s, t_stage, mean_piston_speed, v_d, t_ref, p_ref, v_ref, p_mot, ignited and x_b > 0.0
-            )
-            area = heat_transfer_area_m2(th_rad, bore, stroke, rod, r_c, head_factor)
-            q_rate = h_coef * area * (t_stage - t_wall) / omega_rad_s  # J/rad
+            q_rate = hq * area * (t_stage - t_wall)  # J/rad
             k_w[s] = p_s * dv
             k_q[s] = q_rate
             k_u[s] = (-p_s * dv - q_rate) / R_UNIVERSAL
         u_state = u0 + dtheta / 6.0 * (k_u[0] + 2.0 * k_u[1] + 2.0 * k_u[2] + k_u[3])
         work += dtheta / 6.0 * (k_w[0] + 2.0 * k_w[1] + 2.0 * k_w[2] + k_w[3])
         wall_heat += dtheta / 6.0 * (k_q[0] + 2.0 * k_q[1] + 2.0 * k_q[2] + k_q[3])
-        theta_deg = ivc + (step + 1) * dtheta_deg
-        th_rad = theta_deg * math.pi / 180.0
-        x_b = 0.0
-        if ignited:
-            x_b = wiebe_burned_fraction(theta_deg, theta_start, duration)
-        t_new, _cv = _temperature_from_energy(
-            u_state, c_u_low, c_u_high, c_b_low, c_b_high, t_mid, n_u_total, n_b_total, n_f, x_b, table, t_stage
-        )
+        theta_deg = theta_deg + dtheta_deg
+        # x_b, mixture coefficients and volume of the last stage are those of the step end
+        t_new = _temperature_from_energy(u_state, c_low, c_high, t_mid, n_products_mix, fuel_mix, table, t_stage)
         if not (t_new > 0.0):
             out[O_STATUS] = STATUS_TEMPERATURE_FAILED
             return
-        v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
-        n_mix = (1.0 - x_b) * n_u_total_with_fuel + x_b * n_b_total
         p_new = n_mix * R_UNIVERSAL * t_new / v
         # ---- zones ---------------------------------------------------------------------------------------
         if ignited:
             # unburned end gas: isentropic with real c_p (midpoint rule in ln T)
-            cp_u = mixture_cp_over_r(table, n_all, N_PRODUCTS + 1, t_u) / n_u_total_with_fuel
+            cp_u = (poly_cp_over_r(c_u_low if t_u < t_mid else c_u_high, t_u)
+                    + n_f * species_cp_over_r(table, I_FUEL, t_u)) / n_u_total_with_fuel
             t_u = t_u * math.exp(math.log(p_new / p) / cp_u)
             if x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
                 t_b = (n_mix * t_new - (1.0 - x_b) * n_u_total_with_fuel * t_u) / (x_b * n_b_total)
             else:
                 # too little burned mass for the volume constraint: the first gas follows an isentrope
-                cp_b = mixture_cp_over_r(table, n_b_vec, N_PRODUCTS, t_b) / n_b_total
+                cp_b = poly_cp_over_r(c_b_low if t_b < t_mid else c_b_high, t_b) / n_b_total
                 t_b = t_b * math.exp(math.log(p_new / p) / cp_b)
             if t_b > CHEMISTRY_FREEZE_K:
-                it = equilibrium_track(table, t_b, p_new, b_u, eq_state, x_b_eq, 1)
+                predict_state(table, eq_state, t_b_solved, p_b_solved, t_b, p_new, x_b_eq)
+                it = equilibrium_track_tol(table, t_b, p_new, b_u, eq_state, x_b_eq, 2, MEAN_ZONE_TOLERANCE)
+                t_b_solved = t_b
+                p_b_solved = p_new
+                n_eq_iter += it
                 if it < 0:
                     out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                     return
@@ -611,7 +661,11 @@ def simulate_point(inputs, params, table, out, trace):
                     slice_born[k] = True
                     for q in range(6):
                         slice_state[k, q] = eq_state[q]
-                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p_new, slice_state[k], x_work, t_b)
+                    for j in range(N_PRODUCTS):
+                        x_work[j] = x_b_eq[j]
+                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p_new, slice_state[k], x_work, t_b, t_b_solved)
+                    slice_t_solved[k] = t_k0
+                    slice_p_solved[k] = p_new
                     if not (t_k0 > 0.0):
                         out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                         return
@@ -628,6 +682,7 @@ def simulate_point(inputs, params, table, out, trace):
             scale = 1.0
             if n_born > 0 and x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
                 scale = t_b / (mean_shape / n_born)
+            chemistry_active = False
             for k in range(n_slices):
                 if not slice_born[k]:
                     continue
@@ -637,7 +692,12 @@ def simulate_point(inputs, params, table, out, trace):
                     t_max_burned = t_k
                 if t_k < KINETICS_FREEZE_K:
                     continue
-                it = equilibrium_track(table, t_k, p_new, b_u, slice_state[k], x_work, 1)
+                chemistry_active = True
+                predict_state(table, slice_state[k], slice_t_solved[k], slice_p_solved[k], t_k, p_new, slice_x[k])
+                it = equilibrium_track_tol(table, t_k, p_new, b_u, slice_state[k], x_work, 1, ELEMENT_TOLERANCE)
+                slice_t_solved[k] = t_k
+                slice_p_solved[k] = p_new
+                n_eq_iter += it
                 if it < 0:
                     out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                     return
@@ -803,6 +863,7 @@ def simulate_point(inputs, params, table, out, trace):
     out[O_HC_G_PER_S] = hc_mol_c1 * exhaust_fraction * (mw_fuel / fuel_atoms[0] if fuel_atoms[0] > 0 else 0.0) * cycles_per_s * 1e3
     out[O_CO2_G_PER_S] = co2_mol * exhaust_fraction * 44.009e-3 * cycles_per_s * 1e3
     out[O_EQUIVALENCE_RATIO] = phi
+    out[O_RESIDUAL_FRACTION] = x_res
     out[O_IVC_TEMPERATURE_K] = t_ivc
     out[O_IVC_PRESSURE_BAR] = p_ivc * 1e-5
     out[O_FUEL_ENERGY_J] = fuel_energy
@@ -811,6 +872,7 @@ def simulate_point(inputs, params, table, out, trace):
     out[O_SENSIBLE_ENERGY_CHANGE_J] = sensible_change
     denominator = fuel_energy if firing else max(abs(wall_heat), 1e-12)
     out[O_ENERGY_CLOSURE_ERROR] = (heat_released - work - wall_heat - sensible_change) / denominator
+    out[O_EQUILIBRIUM_ITERATIONS] = n_eq_iter
     out[O_STATUS] = STATUS_OK
 
 

@@ -472,8 +472,80 @@ def equilibrium_kernel(table, T_K, p_Pa, b, state, x_out):
 
 
 @njit
-def equilibrium_track(table, T_K, p_Pa, b, state, x_out, n_iter):
-    """Cheap tracking update of an equilibrium from a warm ``state`` (arguments as :func:`equilibrium_kernel`).
+def _g_rt(table, j, T_K, lnT):
+    """g°/RT of species j with ln T supplied (shared by several species at one temperature)."""
+    o = 3 if T_K < table[j, 1] else 10
+    return (
+        table[j, o] * (1.0 - lnT)
+        - T_K * (table[j, o + 1] / 2.0 + T_K * (table[j, o + 2] / 6.0 + T_K * (table[j, o + 3] / 12.0
+                                                                              + T_K * table[j, o + 4] / 20.0)))
+        + table[j, o + 5] / T_K
+        - table[j, o + 6]
+    )
+
+
+@njit
+def predict_state(table, state, T_old_K, p_old_Pa, T_new_K, p_new_Pa, x_prev):
+    """Move a warm ``state`` from (T_old, p_old) to (T_new, p_new) keeping the major species fixed.
+
+    Keeping the element potentials pi fixed (the plain warm start) shifts every mole fraction by
+    exp(-Delta g°/RT - Delta ln p): ~3 % for N2 over a 20 K crank-angle step. Here pi is shifted instead so
+    that one basis species per element keeps its mole fraction (Ar; N2; O2 when x_O2 > x_CO, else CO
+    with CO2 (or H2 with H2O without carbon); H2O; CO2), which leaves an error of second order for the
+    tracking Newton step. ``x_prev`` is the composition at (T_old, p_old). No-op on an invalid state.
+    """
+    if not math.isfinite(state[5]):
+        return
+    dlnp = math.log(p_new_Pa / p_old_Pa)
+    lt0 = math.log(T_old_K)
+    lt1 = math.log(T_new_K)
+    d_ar = _g_rt(table, 11, T_old_K, lt0) - _g_rt(table, 11, T_new_K, lt1)
+    d_n2 = _g_rt(table, 10, T_old_K, lt0) - _g_rt(table, 10, T_new_K, lt1)
+    d_o2 = _g_rt(table, 7, T_old_K, lt0) - _g_rt(table, 7, T_new_K, lt1)
+    d_h2o = _g_rt(table, 8, T_old_K, lt0) - _g_rt(table, 8, T_new_K, lt1)
+    # d_x = g(T_new) - g(T_old) for the basis relations sum_i a_bi dpi_i = d g_b + d ln p
+    d_ar = -d_ar
+    d_n2 = -d_n2
+    d_o2 = -d_o2
+    d_h2o = -d_h2o
+    has_c = math.isfinite(state[0])
+    has_h = math.isfinite(state[1])
+    has_o = math.isfinite(state[2])
+    dpi_o = 0.0
+    dpi_h = 0.0
+    if has_o:
+        if x_prev[7] >= x_prev[5] or not (has_c or has_h):
+            dpi_o = 0.5 * (d_o2 + dlnp)
+        elif has_c:
+            d_co = _g_rt(table, 5, T_new_K, lt1) - _g_rt(table, 5, T_old_K, lt0)
+            d_co2 = _g_rt(table, 9, T_new_K, lt1) - _g_rt(table, 9, T_old_K, lt0)
+            dpi_o = d_co2 - d_co
+        else:
+            d_h2 = _g_rt(table, 3, T_new_K, lt1) - _g_rt(table, 3, T_old_K, lt0)
+            dpi_h = 0.5 * (d_h2 + dlnp)
+            dpi_o = d_h2o + dlnp - 2.0 * dpi_h
+    if has_h and dpi_h == 0.0:
+        dpi_h = 0.5 * (d_h2o + dlnp - dpi_o) if has_o else 0.0
+    if has_c:
+        d_co2 = _g_rt(table, 9, T_new_K, lt1) - _g_rt(table, 9, T_old_K, lt0)
+        state[0] += d_co2 + dlnp - 2.0 * dpi_o
+    if has_h:
+        state[1] += dpi_h
+    if has_o:
+        state[2] += dpi_o
+    if math.isfinite(state[3]):
+        state[3] += 0.5 * (d_n2 + dlnp)
+    if math.isfinite(state[4]):
+        state[4] += d_ar + dlnp
+
+
+@njit
+def equilibrium_track_tol(table, T_K, p_Pa, b, state, x_out, n_iter, track_tolerance):
+    """:func:`equilibrium_track` with the acceptance tolerance of the tracking steps as an argument.
+
+    The engine's burned-gas elements need their radicals to ~1e-4 only, so they accept one Newton step at
+    ``track_tolerance = 1e-4`` (quadratic convergence from a warm start one crank-angle step away); the
+    element balances are still closed to rounding by the projection.
 
     Does at most ``n_iter`` Newton iterations from the stored element potentials. When the residuals are then
     within :data:`TRACK_TOLERANCE` the result is accepted, its element balances are closed to rounding by a
@@ -488,7 +560,7 @@ def equilibrium_track(table, T_K, p_Pa, b, state, x_out, n_iter):
     lnN = _warm_start(p_Pa, state, m, w)
     if math.isfinite(lnN):
         w[_W_LAM] = 0.0
-        it = _iterate(p_Pa, lnN, n_iter, TRACK_TOLERANCE, w, state, x_out)
+        it = _iterate(p_Pa, lnN, n_iter, track_tolerance, w, state, x_out)
         if it >= 0:
             if w[_W_RES] > TOLERANCE:
                 _project_elements(w, x_out)
@@ -499,6 +571,19 @@ def equilibrium_track(table, T_K, p_Pa, b, state, x_out, n_iter):
             if it2 >= 0:
                 return it2 + n_iter
     return _cold_solve(T_K, p_Pa, state, x_out, w)
+
+
+@njit
+def equilibrium_track(table, T_K, p_Pa, b, state, x_out, n_iter):
+    """Cheap tracking update of an equilibrium from a warm ``state`` (arguments as :func:`equilibrium_kernel`).
+
+    Does at most ``n_iter`` Newton iterations from the stored element potentials. When the residuals are then
+    within :data:`TRACK_TOLERANCE` the result is accepted, its element balances are closed to rounding by a
+    linear projection, and ``state`` is updated. Otherwise (or with no valid state) it continues to the full
+    solve to :data:`TOLERANCE` (warm, then cold). Intended for small steps in T and p (an engine crank-angle
+    step). Returns the total Newton iterations (> 0) or a negative code.
+    """
+    return equilibrium_track_tol(table, T_K, p_Pa, b, state, x_out, n_iter, TRACK_TOLERANCE)
 
 
 @njit
