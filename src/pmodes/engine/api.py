@@ -27,7 +27,7 @@ FLAME_SPEED_CONSTANTS = {
 }
 DEFAULT_FLAME_SPEED = FLAME_SPEED_CONSTANTS["gasoline"]
 INTAKE_HEATING_K = 15.0  # charge heating by ports and valves (physics.md §2: 10-25 K)
-PORT_NTU_RATED = 0.5  # exhaust-port heat-exchanger NTU at rated flow
+PORT_NTU_RATED = 0.35  # exhaust-port heat-exchanger NTU at rated flow
 PORT_WALL_TEMPERATURE_K = 450.0
 RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (physics.md §12: 20-35 kPa)
 
@@ -111,7 +111,7 @@ def _validate(name: str, values: np.ndarray, *, lower=None, lower_inclusive=True
         bad |= values > upper
     if bad.any():
         index = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"{name}[{index}] = {values[index]!r} is not allowed: {allowed}")
+        raise ValueError(f"{name}[{index}] = {float(values[index])!r} is not allowed: {allowed}")
 
 
 def build_inputs(n_points=None, **fields) -> np.ndarray:
@@ -159,7 +159,7 @@ def _validate_phi(inputs: np.ndarray, fuel: Fuel) -> None:
     if bad.any():
         index = int(np.flatnonzero(bad)[0])
         raise ValueError(
-            f"equivalence_ratio[{index}] = {phi[index]!r} (from fuel_mass_kg/air_mass_kg) is not allowed: "
+            f"equivalence_ratio[{index}] = {float(phi[index])!r} (from fuel_mass_kg/air_mass_kg) is not allowed: "
             f"{PHI_MIN} <= phi <= {PHI_MAX}, or fuel_mass_kg = 0 for motoring"
         )
 

@@ -95,6 +95,10 @@ ELEMENT_TOLERANCE = 1e-4
 # Outside combustion (before the spark and once the elements are below KINETICS_FREEZE_K) the smooth
 # compression and expansion are integrated with this multiple of the crank-angle step.
 COARSE_STEP_FACTOR = 2.0
+# Exhaust-port heat loss: T_exh = T_w + (T_port - T_w) exp(-NTU), NTU = NTU_rated (mdot_rated/mdot)^0.4.
+# A pure h ~ mdot^0.8 film would give 0.2; 0.4 also covers the longer residence and conduction at low flow,
+# calibrated to the idle / city / WOT manifold temperatures of physics.md §14.
+PORT_NTU_FLOW_EXPONENT = 0.4
 
 # Per-point inputs, one column each (units in the names).
 INPUT_FIELDS = (
@@ -470,7 +474,7 @@ def simulate_point(inputs, params, table, out, trace):
     ignited = False
 
     # slices
-    slice_born = np.zeros(n_slices, dtype=numba.boolean)
+    slice_born = np.zeros(n_slices, dtype=np.bool_)
     slice_shape_t = np.zeros(n_slices)  # isentropic history of each element [K]
     slice_t = np.zeros(n_slices)
     slice_no = np.zeros(n_slices)  # mol NO per kg of element
@@ -778,7 +782,7 @@ def simulate_point(inputs, params, table, out, trace):
         t_bd = t_evo * (min(p_exh / p_evo, 1.0)) ** ((gamma_evo - 1.0) / gamma_evo)
         # ~55 % of the mass leaves during blowdown at the mean of T_EVO and T_bd, the rest is displaced
         t_port = 0.55 * 0.5 * (t_evo + t_bd) + 0.45 * t_bd
-        ntu = port_ntu * (rated_flow / max(mass_flow_exh, 1e-6)) ** 0.2
+        ntu = port_ntu * (rated_flow / max(mass_flow_exh, 1e-6)) ** PORT_NTU_FLOW_EXPONENT
         t_exh = t_port_wall + (t_port - t_port_wall) * math.exp(-ntu)
         p_exh = p_amb + k_bp * mass_flow_exh * mass_flow_exh * t_exh / p_amb
 

@@ -1,0 +1,22 @@
+"""Shared helpers for the engine tests: operating points of the default 2 L engine by load and phi."""
+
+import numpy as np
+
+from pmodes.engine import SI_2L_4CYL_PFI, air_mass_for_inlet_pressure, simulate
+from pmodes.thermo import ISO_OCTANE
+
+AFR_STOICH = ISO_OCTANE.stoichiometric_afr()
+
+
+def run(inlet_pressure_pa=50e3, phi=1.0, rpm=2000.0, **kwargs):
+    """Simulate at the given manifold pressure(s) and equivalence ratio(s) (air mass from 90 % eta_v)."""
+    air = air_mass_for_inlet_pressure(SI_2L_4CYL_PFI, inlet_pressure_pa, kwargs.get("inlet_temperature_k", 298.15))
+    fuel = np.asarray(phi) * air / AFR_STOICH
+    return simulate(rpm, air, fuel, inlet_pressure_pa=inlet_pressure_pa, **kwargs)
+
+
+def mbt(inlet_pressure_pa=50e3, phi=1.0, rpm=2000.0, spark=np.arange(0.0, 50.0, 1.0), **kwargs):
+    """Return (outputs at the maximum-brake-torque spark, the full spark sweep, the spark grid)."""
+    sweep = run(inlet_pressure_pa, phi, rpm, spark_advance_deg_btdc=spark, **kwargs)
+    i = int(np.argmax(sweep["brake_torque_nm"]))
+    return {k: v[i] for k, v in sweep.items()}, sweep, spark

@@ -1,0 +1,92 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pmodes.engine import OUTPUT_FIELDS, SI_2L_4CYL_PFI, simulate
+
+AIR = 2.6e-4
+FUEL = AIR / 15.13
+
+
+def test_at_least_twenty_outputs_with_units_in_their_names():
+    physical = [name for name in OUTPUT_FIELDS if name not in ("equivalence_ratio", "equilibrium_iterations")]
+    assert len(physical) >= 20
+    units = ("_bar", "_nm", "_kw", "_g_per_s", "_g_per_kwh", "_k", "_pa", "_deg", "_ppm", "_percent", "_j",
+             "efficiency", "_fraction", "_error", "_c1")
+    for name in physical:
+        assert any(u in name for u in units), name
+
+
+def test_batch_of_any_size_gives_one_value_per_point():
+    n = 7
+    r = simulate(np.linspace(1000, 5000, n), np.full(n, AIR), np.full(n, FUEL))
+    assert all(v.shape == (n,) for v in r.values())
+    assert np.all(np.isfinite(r["brake_torque_nm"]))
+
+
+def test_same_inputs_give_bitwise_identical_outputs():
+    a = simulate(np.array([2000.0, 3000.0]), AIR, FUEL)
+    b = simulate(np.array([2000.0, 3000.0]), AIR, FUEL)
+    for k in OUTPUT_FIELDS:
+        assert np.array_equal(a[k], b[k], equal_nan=True), k
+
+
+@pytest.mark.parametrize(
+    "kwargs,field,index",
+    [
+        (dict(fuel_mass_kg=np.array([FUEL, -1e-6])), "fuel_mass_kg", 1),
+        (dict(air_mass_kg=np.array([AIR, AIR, -AIR])), "air_mass_kg", 2),
+        (dict(rpm=np.array([0.0, 2000.0])), "rpm", 0),
+        (dict(rpm=np.array([2000.0, np.nan])), "rpm", 1),
+        (dict(compression_ratio=np.array([10.0, 1.0])), "compression_ratio", 1),
+        (dict(fuel_mass_kg=np.array([FUEL, FUEL * 3.0])), "equivalence_ratio", 1),
+        (dict(fuel_mass_kg=np.array([FUEL * 0.2])), "equivalence_ratio", 0),
+        (dict(spark_advance_deg_btdc=np.array([np.inf, 10.0])), "spark_advance_deg_btdc", 0),
+    ],
+)
+def test_non_physical_input_raises_value_error_naming_field_value_and_index(kwargs, field, index):
+    args = dict(rpm=2000.0, air_mass_kg=AIR, fuel_mass_kg=FUEL)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=rf"{field}\[{index}\] = "):
+        simulate(**args)
+
+
+def test_compiled_kernel_matches_its_plain_python_reference():
+    from pmodes.engine import api, cycle
+    from pmodes.thermo import ISO_OCTANE
+
+    inputs = api.build_inputs(rpm=2500.0, air_mass_kg=AIR, fuel_mass_kg=FUEL, specific_humidity_kg_per_kg=0.005,
+                              internal_egr_fraction=0.05, inlet_pressure_pa=60e3, inlet_temperature_k=300.0,
+                              spark_advance_deg_btdc=20.0, compression_ratio=10.5, wall_temperature_k=420.0,
+                              residual_temperature_k=1000.0, ambient_pressure_pa=101325.0)
+    params = api.engine_parameters(SI_2L_4CYL_PFI, ISO_OCTANE, step_deg=2.0, n_slices=3)
+    table = api.fuel_table(ISO_OCTANE)
+    compiled = np.empty(cycle.N_OUTPUTS)
+    reference = np.empty(cycle.N_OUTPUTS)
+    no_trace = np.zeros((0, cycle.N_TRACE))
+    cycle.simulate_point(inputs[0], params, table, compiled, no_trace)
+    cycle.simulate_point.py_func(inputs[0], params, table, reference, no_trace)
+    np.testing.assert_allclose(compiled, reference, rtol=1e-9, atol=1e-9)
+
+
+def test_cycle_cli_prints_json_and_draws_a_plot(tmp_path):
+    png = tmp_path / "cycle.png"
+    out = subprocess.run(
+        [sys.executable, "-m", "pmodes", "cycle", "--rpm", "2000", "--inlet-pressure-kpa", "50",
+         "--spark-advance-deg", "16", "--json", "--plot", str(png)],
+        capture_output=True, text=True, timeout=300, check=True,
+    )
+    data = json.loads(out.stdout.strip().splitlines()[-1])
+    assert set(OUTPUT_FIELDS) <= set(data)
+    assert 50 < data["brake_torque_nm"] < 80
+    assert png.stat().st_size > 10_000
+
+
+def test_cycle_cli_reports_bad_input_with_exit_code_2():
+    out = subprocess.run([sys.executable, "-m", "pmodes", "cycle", "--rpm", "-5"], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 2
+    assert "rpm[0] = -5.0" in out.stderr
