@@ -29,6 +29,8 @@ DEFAULT_FLAME_SPEED = FLAME_SPEED_CONSTANTS["gasoline"]
 INTAKE_HEATING_K = 15.0  # charge heating by ports and valves (physics.md §2: 10-25 K)
 PORT_NTU_RATED = 0.35  # exhaust-port heat-exchanger NTU at rated flow
 PORT_WALL_TEMPERATURE_K = 450.0
+# Backflow during the 24 deg valve overlap of the default engine (a few % at part load; Heywood §6.4).
+DEFAULT_INTERNAL_EGR_FRACTION = 0.03
 RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (physics.md §12: 20-35 kPa)
 
 
@@ -170,7 +172,7 @@ def simulate(
     fuel_mass_kg,
     *,
     specific_humidity_kg_per_kg=0.0,
-    internal_egr_fraction=0.0,
+    internal_egr_fraction=DEFAULT_INTERNAL_EGR_FRACTION,
     inlet_pressure_pa=STANDARD_PRESSURE_PA,
     inlet_temperature_k=298.15,
     spark_advance_deg_btdc=25.0,
@@ -265,7 +267,7 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     chemistry_substeps = kwargs.pop("chemistry_substeps", 2)
     kwargs.setdefault("compression_ratio", engine.compression_ratio)
     kwargs.setdefault("wall_temperature_k", engine.wall_temperature_k)
-    defaults = dict(specific_humidity_kg_per_kg=0.0, internal_egr_fraction=0.0, inlet_pressure_pa=STANDARD_PRESSURE_PA,
+    defaults = dict(specific_humidity_kg_per_kg=0.0, internal_egr_fraction=DEFAULT_INTERNAL_EGR_FRACTION, inlet_pressure_pa=STANDARD_PRESSURE_PA,
                     inlet_temperature_k=298.15, spark_advance_deg_btdc=25.0, residual_temperature_k=1000.0,
                     ambient_pressure_pa=STANDARD_PRESSURE_PA)
     for key, value in defaults.items():

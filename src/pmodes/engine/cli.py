@@ -19,7 +19,7 @@ def add_parser(subparsers) -> None:
     fuel.add_argument("--fuel-mass-mg", type=float, help="fuel per cylinder per cycle [mg] (0 = motoring)")
     fuel.add_argument("--phi", type=float, default=1.0, help="equivalence ratio (default 1.0)")
     p.add_argument("--specific-humidity-g-per-kg", type=float, default=0.0, help="water per dry air [g/kg]")
-    p.add_argument("--internal-egr-fraction", type=float, default=0.0,
+    p.add_argument("--internal-egr-fraction", type=float, default=0.03,
                    help="internal EGR from valve timing, mass fraction (the clearance residual is added)")
     p.add_argument("--residual-temperature-k", type=float, default=1000.0, help="residual gas temperature [K]")
     p.add_argument("--spark-advance-deg", type=float, default=25.0, help="spark timing [deg BTDC]")

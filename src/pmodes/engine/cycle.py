@@ -65,6 +65,7 @@ from pmodes.thermo.species import (
     I_H,
     I_H2,
     I_H2O,
+    I_N,
     I_N2,
     I_NO,
     I_O,
@@ -711,9 +712,7 @@ def simulate_point(inputs, params, table, out, trace):
                     mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
                 slice_mw[k] = mw
                 rho = p_new * mw / (R_UNIVERSAL * t_k)  # kg/m^3
-                r1, r23, no_eq = zeldovich_rates(
-                    t_k, p_new, x_work[I_O], x_work[I_O2], x_work[I_N2], x_work[I_OH], x_work[I_H], x_work[I_NO]
-                )
+                r1, r23, no_eq = zeldovich_rates(t_k, p_new, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH])
                 no_conc = slice_no[k] * rho * 1e-6  # mol/cm^3
                 no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_s, n_sub)
                 slice_no[k] = no_conc / (rho * 1e-6)

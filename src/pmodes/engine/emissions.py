@@ -1,7 +1,7 @@
 """Rate-controlled pollutant kinetics in the burned gas and the crevice HC model.
 
-- NO: extended Zeldovich mechanism (Lavoie, Heywood & Keck 1970; Heywood Table 11.1), O, O2, N2, OH, H at
-  equilibrium. With alpha = [NO]/[NO]_e: d[NO]/dt = 2 R1 (1 - alpha^2) / (1 + alpha R1/(R2 + R3)). Each
+- NO: extended Zeldovich mechanism (Lavoie, Heywood & Keck 1970; Heywood eq. 11.8) with N, O2, OH, NO at
+  their equilibrium values and GRI-Mech 3.0 rate constants. With alpha = [NO]/[NO]_e: d[NO]/dt = 2 R1 (1 - alpha^2) / (1 + alpha R1/(R2 + R3)). Each
   sub-step is backward Euler in alpha, whose positive root is unconditionally stable and monotone
   (physics.md §9).
 - CO: CO + OH = CO2 + H and CO + O2 = CO2 + O (Newhall 1969; Heywood §11.3), linear in [CO], so the exact
@@ -32,17 +32,27 @@ def molar_concentration_mol_per_cm3(mole_fraction, pressure_pa, temperature_k):
 
 
 @njit
-def zeldovich_rates(temperature_k, pressure_pa, x_o, x_o2, x_n2, x_oh, x_h, x_no_eq):
-    """Return (R1, R2 + R3, [NO]_e) of the extended Zeldovich mechanism [mol/(cm^3 s), mol/cm^3]."""
+def zeldovich_rates(temperature_k, pressure_pa, x_n, x_no, x_o2, x_oh):
+    """Return (R1, R2 + R3, [NO]_e) of the extended Zeldovich mechanism [mol/(cm^3 s), mol/cm^3].
+
+    The one-way equilibrium rates are written with the N-atom-consuming rate constants of GRI-Mech 3.0
+    (N + NO = N2 + O: 2.7e13 exp(-355 cal/mol / RT); N + O2 = NO + O: 9.0e9 T exp(-6500 cal/mol / RT);
+    N + OH = NO + H: 3.36e13 exp(-385 cal/mol / RT)) at the equilibrium state, where forward and reverse
+    rates are equal: R1 = k1f [O]e[N2]e = k1r [NO]e[N]e, R2 = k2r [NO]e[O]e = k2f [N]e[O2]e,
+    R3 = k3r [NO]e[H]e = k3f [N]e[OH]e. So no separate equilibrium constants enter (the equilibrium comes
+    from the same NASA-7 data), and the rates are those of the mechanism Cantera validates against.
+    Heywood's Table 11.1 set gives a k1f about half as large at 2500 K.
+    """
     t = temperature_k
     conc = pressure_pa / (R_UNIVERSAL * t) * 1e-6
-    k1f = 7.6e13 * math.exp(-38000.0 / t)
-    k2b = 1.5e9 * t * math.exp(-19500.0 / t)
-    k3b = 2.0e14 * math.exp(-23650.0 / t)
-    no_eq = x_no_eq * conc
-    r1 = k1f * (x_o * conc) * (x_n2 * conc)
-    r23 = k2b * no_eq * (x_o * conc) + k3b * no_eq * (x_h * conc)
-    return r1, r23, no_eq
+    n_e = x_n * conc
+    no_e = x_no * conc
+    k1r = 2.7e13 * math.exp(-178.6 / t)
+    k2f = 9.0e9 * t * math.exp(-3270.8 / t)
+    k3f = 3.36e13 * math.exp(-193.7 / t)
+    r1 = k1r * no_e * n_e
+    r23 = (k2f * (x_o2 * conc) + k3f * (x_oh * conc)) * n_e
+    return r1, r23, no_e
 
 
 @njit
