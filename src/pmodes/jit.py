@@ -2,15 +2,49 @@
 
 Kernels are decorated with :func:`njit` (serial) or :func:`njit_parallel` (``prange`` over operating
 points). The plain-Python function stays reachable as ``kernel.py_func`` for reference tests.
-``cache=False`` on purpose: on-disk caching is unsafe with several processes writing at once
-(numba issue #10128) and the campaign runs many; compile once per worker instead.
+
+On-disk caching. Compiling the engine kernels takes tens of seconds, so compiled code is cached
+(``cache=True``) in a directory keyed by a hash of all pmodes sources: numba's own cache key only looks at
+the decorated function's file, so editing a kernel it calls would otherwise reuse stale machine code
+(numba issue #6845). Numba writes a cache entry to a temporary file and renames it, which is atomic on a
+local file system; ``tests/test_jit_cache.py`` compiles from several processes at once into one empty cache
+and checks the results (STYLE.md point 13, numba #10128). ``PMODES_NUMBA_CACHE=0`` turns caching off; a
+``NUMBA_CACHE_DIR`` set by the user is respected as is.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
 import numba
 
-JIT_FLAGS = {"cache": False, "fastmath": False, "error_model": "numpy"}
+CACHE_ENABLED = os.environ.get("PMODES_NUMBA_CACHE", "1") != "0"
+JIT_FLAGS = {"cache": CACHE_ENABLED, "fastmath": False, "error_model": "numpy"}
+
+
+def source_digest() -> str:
+    """SHA-256 (16 hex digits) over every .py file of the pmodes package, in path order."""
+    digest = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _cache_directory() -> str | None:
+    if not CACHE_ENABLED or os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pmodes" / "numba"
+    return str(base / f"{numba.__version__}-{source_digest()}")
+
+
+CACHE_DIR = _cache_directory()
+if CACHE_DIR is not None:
+    # must be set before the first decorator runs: numba picks the cache locator at decoration time
+    numba.config.CACHE_DIR = CACHE_DIR
 
 
 def njit(function):
