@@ -2,4 +2,7 @@
 
 from pmodes.cli import main
 
-raise SystemExit(main())
+# Guarded: mpi4py.futures workers (``mpiexec ... python -m mpi4py.futures -m pmodes ...``) and spawned
+# processes import the main module under another name and must not run the command again.
+if __name__ == "__main__":
+    raise SystemExit(main())

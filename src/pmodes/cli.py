@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-COMMAND_MODULES = ("pmodes.engine.cli",)
+COMMAND_MODULES = ("pmodes.engine.cli", "pmodes.campaign.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,91 @@
+"""``python -m pmodes campaign``: simulate a dataset of the campaign into ``DIR/NAME.h5``, or estimate it.
+
+Examples::
+
+    python -m pmodes campaign --dataset train-data-1 --out data/            # local processes
+    mpiexec -n 65 python -m mpi4py.futures -m pmodes campaign --dataset full --out /scratch/run --executor mpi
+    python -m pmodes campaign --estimate --cores 4096                        # time and disk of all 250,000
+
+Re-running the same command after an interruption computes only the missing cases.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("campaign", help="simulate a campaign dataset (HDF5), resumable; or --estimate")
+    p.set_defaults(handler=run)
+    p.add_argument("--dataset", help="dataset name (--list shows them), e.g. train-data-1")
+    p.add_argument("--out", help="output directory; writes OUT/DATASET.h5 (shards in OUT/DATASET.parts/)")
+    p.add_argument("--executor", default="process", choices=("serial", "process", "mpi"),
+                   help="serial, local processes (default) or MPI (start under mpiexec ... -m mpi4py.futures)")
+    p.add_argument("--workers", type=int, help="worker processes (default: available cores; mpi: the ranks)")
+    p.add_argument("--limit", type=int, help="only the dataset's first N cases (with --estimate: sample size)")
+    p.add_argument("--quiet", action="store_true", help="log lines instead of a progress bar")
+    p.add_argument("--config", help="campaign TOML replacing the bundled pmodes/data/campaign.toml")
+    p.add_argument("--duration-s", type=int, help="simulate only the first N s of each commute (smoke runs)")
+    p.add_argument("--list", action="store_true", help="list the datasets and their sizes, then exit")
+    p.add_argument("--estimate", action="store_true",
+                   help="time a short sample and print the time and disk size of the full campaign")
+    p.add_argument("--cores", type=int, help="cores assumed by --estimate (default: --workers or available)")
+    p.add_argument("--json", action="store_true", help="--estimate/--list: print JSON")
+    p.add_argument("--simulator", metavar="MODULE:FUNCTION",
+                   help="case simulator replacing pmodes.campaign.simulate_case, for testing and validating "
+                        "alternative simulators only; it is recorded in the output file")
+
+
+def run(args) -> int:
+    from pmodes.campaign import (
+        CampaignConfigError,
+        CaseOptions,
+        StoreError,
+        build_dataset,
+        estimate_campaign,
+        list_datasets,
+        load_config,
+        select,
+    )
+    from pmodes.campaign.runner import CampaignError, resolve_simulator
+
+    try:
+        config = load_config(args.config)
+        if args.list:
+            sizes = {name: len(select(name, config)) for name in list_datasets(config)}
+            print(json.dumps(sizes) if args.json else "\n".join(f"{k:14s} {v:7d} cases" for k, v in sizes.items()))
+            return 0
+        simulate_fn = resolve_simulator(args.simulator) if args.simulator else None
+        options = CaseOptions(duration_s=args.duration_s)
+        if args.estimate:
+            if args.dataset is not None:
+                select(args.dataset, config)
+            result = estimate_campaign(cores=args.cores or args.workers, sample_cases=args.limit or 2,
+                                       simulate_fn=simulate_fn, config=config, options=options,
+                                       dataset=args.dataset or "train-data-1")
+            print(json.dumps(result, indent=1) if args.json else _estimate_text(result))
+            return 0
+        if not args.dataset or not args.out:
+            print("pmodes campaign: --dataset and --out are required (or --estimate / --list)", file=sys.stderr)
+            return 2
+        path = build_dataset(args.dataset, args.out, executor=args.executor, workers=args.workers,
+                             limit=args.limit, quiet=args.quiet, simulate_fn=simulate_fn, config=config,
+                             options=options)
+    except (CampaignConfigError, StoreError, CampaignError, ValueError, OSError) as exc:
+        print(f"pmodes campaign: {exc}", file=sys.stderr)
+        return 2
+    print(path)
+    return 0
+
+
+def _estimate_text(r) -> str:
+    hours = r["wall_s"] / 3600.0
+    return "\n".join([
+        f"sample: {r['sample_cases']} cases of {r['points_per_case']:.0f} points, {r['case_s_mean']:.3f} s per "
+        f"case (min {r['case_s_min']:.3f}, max {r['case_s_max']:.3f}); warm-up {r['warm_s']:.1f} s; "
+        f"simulator {r['simulator']}",
+        f"full campaign: {r['full_cases']:,} cases, {r['full_points']:,} points, {r['core_hours']:,.1f} core-hours",
+        f"on {r['cores']} cores: {r['wall_s']:,.0f} s ({hours:,.2f} h) wall",
+        f"disk: {r['merged_bytes'] / 1e9:,.1f} GB merged (gzip), {r['shard_bytes'] / 1e9:,.1f} GB of shards",
+    ])
