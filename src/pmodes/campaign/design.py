@@ -13,7 +13,8 @@ Datasets (paper §3.2; definitions in ``campaign.toml``)
     ``lhs`` (train-data-1)
         A Latin hypercube (:class:`scipy.stats.qmc.LatinHypercube`) over seven unit dimensions: the commute
         and the six parameters; dimension k is snapped to level ``floor(u * n_k)``. With 64 cases and 16
-        commutes every commute gets exactly 4 cases (LHS strata), and every level of every parameter 12 or 13.
+        commutes every commute gets exactly 4 cases (LHS strata), and every level of every parameter 12 to
+        14 (a stratum that straddles a level boundary goes either way).
         Should two samples snap to one grid cell, the whole hypercube is drawn again from the same generator.
     ``same-commute`` (test-data-1a)
         ``n_cases`` distinct commutes drawn from those of the reference dataset; on each, every parameter
