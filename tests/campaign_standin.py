@@ -4,10 +4,10 @@ Both have the signature of :func:`pmodes.campaign.simulate_case` and are determi
 They are real physics on a reduced scope, not random numbers, and live here, never in ``src``:
 
 ``driveline_standin``
-    The commute through the real road-load and driveline models (``pmodes.vehicle.run_driveline``, plain
-    Python path, no compilation) for every second, with fuel flow from a Willans line whose indicated
-    efficiency follows the Otto cycle at the case's compression ratio, spark offset and EGR. About 10 ms
-    per 1,500-point case and no JIT start-up, so subprocess tests (CLI, MPI, SIGKILL) stay short.
+    The commute through the real road-load and driveline models (``pmodes.vehicle.run_driveline``, whose
+    small numba kernel compiles in a few seconds per process) for every second, with fuel flow from a
+    Willans line whose indicated efficiency follows the Otto cycle at the case's compression ratio, spark
+    offset and EGR. A few ms per 1,500-point case, so subprocess tests (CLI, MPI, SIGKILL) stay short.
 ``engine_standin``
     The same driveline, then the real engine kernel (``pmodes.engine.simulate``, numba) on ``ENGINE_POINTS``
     seconds spread over the commute. Tens of ms per case after a ~20 s compilation per process.
@@ -54,7 +54,7 @@ def _driveline(case, options):
     from pmodes.vehicle import run_driveline
 
     cycle = commute_cycle(case.commute, options.duration_s)
-    trace = run_driveline(cycle, _vehicle(), gear_ratio_scale=case.gear_ratio_scale, jit=False)
+    trace = run_driveline(cycle, _vehicle(), gear_ratio_scale=case.gear_ratio_scale)
     return trace
 
 

@@ -75,6 +75,7 @@ def _init_worker(simulate_fn, options: CaseOptions, parts: str, warm_case, numba
 def _run_case(case):
     """Simulate one case and write its shard (or its failure record); return a small summary."""
     parts = _WORKER["parts"]
+    wall_start = time.time()  # wall clock, comparable across workers (benchmarks: compute span)
     started = time.perf_counter()
     try:
         columns = _WORKER["simulate_fn"](case, _WORKER["options"])
@@ -85,11 +86,13 @@ def _run_case(case):
         elapsed = time.perf_counter() - started
         store.write_shard(parts, case, columns, elapsed)
         return {"case_id": case.case_id, "ok": True, "n_points": len(next(iter(columns.values()))),
-                "elapsed_s": elapsed, "pid": os.getpid()}
+                "elapsed_s": elapsed, "pid": os.getpid(),
+                "t_start": wall_start, "t_end": time.time()}
     except Exception as exc:  # recorded, never written as NaN; the campaign goes on
         store.write_failure(parts, case, exc, traceback.format_exc())
         return {"case_id": case.case_id, "ok": False, "n_points": 0, "elapsed_s": time.perf_counter() - started,
-                "error": f"{type(exc).__name__}: {exc}", "pid": os.getpid()}
+                "error": f"{type(exc).__name__}: {exc}", "pid": os.getpid(),
+                "t_start": wall_start, "t_end": time.time()}
 
 
 # ----------------------------------------------------------------------------------------- parent side
