@@ -28,7 +28,7 @@ import numpy as np
 
 from pmodes.campaign.cases import commute_cycle
 
-ENGINE_POINTS = 12
+ENGINE_POINTS = int(os.environ.get("PMODES_STANDIN_ENGINE_POINTS", "12"))  # benchmarks raise it
 LHV_J_PER_KG = 43.0e6
 GAMMA = 1.3
 

@@ -110,6 +110,15 @@ def test_bad_input_fails_before_any_work(tmp_path, kwargs, message):
     assert not list(tmp_path.glob("*.parts"))
 
 
+def test_default_simulator_without_pmodes_drive_is_a_clear_error(tmp_path):
+    import importlib.util
+
+    if importlib.util.find_spec("pmodes.drive") is not None:
+        pytest.skip("pmodes.drive is installed")
+    with pytest.raises(CampaignConfigError, match="pmodes.drive"):
+        build_dataset("test-data-1a", tmp_path, executor="serial")
+
+
 def test_unwritable_output_fails_before_any_work(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a directory")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import importlib.util
 import json
 import math
 import os
@@ -103,6 +104,12 @@ def _check_output_dir(out_dir: Path) -> None:
             pass
     except OSError as exc:
         raise CampaignConfigError(f"output directory {str(out_dir)!r} is not writable: {exc}") from exc
+
+
+def _check_simulator_available(simulate_fn):
+    if simulate_fn is simulate_case and importlib.util.find_spec("pmodes.drive") is None:
+        raise CampaignConfigError("pmodes.drive (the drive-cycle simulator that simulate_case calls) is not "
+                                  "installed in this tree; nothing was run")
 
 
 def _check_run_arguments(executor, workers, limit):
@@ -258,6 +265,7 @@ def build_dataset(name, out_dir, executor="process", workers=None, limit=None, q
     selection = select(name, resolved)
     _check_run_arguments(executor, workers, limit)
     simulate_fn = simulate_fn or simulate_case
+    _check_simulator_available(simulate_fn)
     options = options or CaseOptions()
     out_dir = Path(out_dir)
     _check_output_dir(out_dir)
@@ -292,6 +300,7 @@ def estimate_campaign(cores=None, sample_cases=2, simulate_fn=None, config=None,
     """
     resolved = load_config(config)
     simulate_fn = simulate_fn or simulate_case
+    _check_simulator_available(simulate_fn)
     options = options or CaseOptions()
     cores = int(cores) if cores else available_cores()
     if cores < 1 or sample_cases < 1:
