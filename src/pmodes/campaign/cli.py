@@ -25,7 +25,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--workers", type=int, help="worker processes (default: available cores; mpi: the ranks)")
     p.add_argument("--limit", type=int, help="only the dataset's first N cases (with --estimate: sample size)")
     p.add_argument("--quiet", action="store_true", help="log lines instead of a progress bar")
-    p.add_argument("--config", help="campaign TOML replacing the bundled pmodes/data/campaign.toml")
+    p.add_argument("--config", help="campaign TOML merged over the bundled pmodes/data/campaign.toml")
     p.add_argument("--duration-s", type=int, help="simulate only the first N s of each commute (smoke runs)")
     p.add_argument("--list", action="store_true", help="list the datasets and their sizes, then exit")
     p.add_argument("--estimate", action="store_true",
