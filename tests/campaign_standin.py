@@ -120,7 +120,7 @@ def engine_standin(case, options):
     air_kg = air_mass_for_inlet_pressure(SI_2L_4CYL_PFI, inlet_pa, case.ambient_temperature_k)
     fuel_kg = air_kg / ISO_OCTANE.stoichiometric_afr() * case.fuel_flow_scale
     out = simulate(rpm, air_kg, fuel_kg, specific_humidity_kg_per_kg=_specific_humidity(case),
-                   residual_fraction=case.internal_egr_fraction, inlet_pressure_pa=inlet_pa,
+                   internal_egr_fraction=case.internal_egr_fraction, inlet_pressure_pa=inlet_pa,
                    inlet_temperature_k=case.ambient_temperature_k, spark_advance_deg_btdc=20.0 + case.spark_offset_deg,
                    compression_ratio=case.compression_ratio, step_deg=2.0, n_slices=2)
     columns = {"time_s": np.asarray(trace.time_s[pick], dtype=np.float64), "engine_speed_rpm": rpm,
