@@ -20,6 +20,13 @@ def test_at_least_twenty_outputs_with_units_in_their_names():
         assert any(u in name for u in units), name
 
 
+def test_kernel_column_constants_follow_the_output_order():
+    from pmodes.engine import cycle
+
+    for i, name in enumerate(cycle.OUTPUT_FIELDS):
+        assert getattr(cycle, "O_" + name.upper()) == i
+
+
 def test_batch_of_any_size_gives_one_value_per_point():
     n = 7
     r = simulate(np.linspace(1000, 5000, n), np.full(n, AIR), np.full(n, FUEL))

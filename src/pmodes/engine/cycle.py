@@ -62,13 +62,9 @@ from pmodes.thermo.species import (
     ELEMENT_MATRIX,
     I_CO,
     I_CO2,
-    I_H,
-    I_H2,
     I_H2O,
     I_N,
-    I_N2,
     I_NO,
-    I_O,
     I_O2,
     I_OH,
     MOLAR_MASS_KG_PER_MOL,
@@ -200,9 +196,55 @@ OUTPUT_FIELDS = (
 )
 N_OUTPUTS = len(OUTPUT_FIELDS)
 OUT = {name: i for i, name in enumerate(OUTPUT_FIELDS)}
-# Integer column constants O_<NAME> for the kernels (numba cannot index a dict global).
-for _i, _name in enumerate(OUTPUT_FIELDS):
-    globals()["O_" + _name.upper()] = _i
+# Integer column constants for the kernels (numba cannot index a dict global); kept in OUTPUT_FIELDS order,
+# checked by tests/test_engine_api.py.
+O_IMEP_GROSS_BAR = 0
+O_IMEP_NET_BAR = 1
+O_PMEP_BAR = 2
+O_FMEP_BAR = 3
+O_BMEP_BAR = 4
+O_GROSS_INDICATED_TORQUE_NM = 5
+O_INDICATED_TORQUE_NM = 6
+O_BRAKE_TORQUE_NM = 7
+O_BRAKE_POWER_KW = 8
+O_FUEL_FLOW_G_PER_S = 9
+O_AIR_FLOW_G_PER_S = 10
+O_BSFC_G_PER_KWH = 11
+O_BRAKE_EFFICIENCY = 12
+O_GROSS_INDICATED_EFFICIENCY = 13
+O_EXHAUST_TEMPERATURE_K = 14
+O_EXHAUST_PRESSURE_PA = 15
+O_EVO_TEMPERATURE_K = 16
+O_EVO_PRESSURE_BAR = 17
+O_PEAK_PRESSURE_BAR = 18
+O_PEAK_PRESSURE_ANGLE_DEG_ATDC = 19
+O_PEAK_BURNED_TEMPERATURE_K = 20
+O_PEAK_MEAN_TEMPERATURE_K = 21
+O_WALL_HEAT_J = 22
+O_WALL_HEAT_FRACTION = 23
+O_CA10_DEG_ATDC = 24
+O_CA50_DEG_ATDC = 25
+O_CA90_DEG_ATDC = 26
+O_BURN_DURATION_DEG = 27
+O_NO_PPM = 28
+O_CO_PPM = 29
+O_HC_PPM_C1 = 30
+O_CO2_PERCENT = 31
+O_NO_G_PER_S = 32
+O_CO_G_PER_S = 33
+O_HC_G_PER_S = 34
+O_CO2_G_PER_S = 35
+O_EQUIVALENCE_RATIO = 36
+O_RESIDUAL_FRACTION = 37
+O_IVC_TEMPERATURE_K = 38
+O_IVC_PRESSURE_BAR = 39
+O_FUEL_ENERGY_J = 40
+O_HEAT_RELEASED_J = 41
+O_CLOSED_CYCLE_WORK_J = 42
+O_SENSIBLE_ENERGY_CHANGE_J = 43
+O_ENERGY_CLOSURE_ERROR = 44
+O_EQUILIBRIUM_ITERATIONS = 45
+O_STATUS = 46
 PAR = {name: i for i, name in enumerate(PARAM_FIELDS)}
 INP = {name: i for i, name in enumerate(INPUT_FIELDS)}
 
