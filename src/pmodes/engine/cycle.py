@@ -676,19 +676,6 @@ def simulate_point(inputs, params, table, out, trace):
                 # too little burned mass for the volume constraint: the first gas follows an isentrope
                 cp_b = poly_cp_over_r(c_b_low if t_b < t_mid else c_b_high, t_b) / n_b_total
                 t_b = t_b * math.exp(math.log(p_new / p) / cp_b)
-            if t_b > CHEMISTRY_FREEZE_K:
-                predict_state(table, eq_state, t_b_solved, p_b_solved, t_b, p_new, x_b_eq)
-                it = equilibrium_track_tol(table, t_b, p_new, b_u, eq_state, x_b_eq, 2, MEAN_ZONE_TOLERANCE)
-                t_b_solved = t_b
-                p_b_solved = p_new
-                n_eq_iter += it
-                if it < 0:
-                    out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
-                    return
-                n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
-                for j in range(N_PRODUCTS):
-                    n_b_vec[j] = n_b_total * x_b_eq[j]
-                accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
             # burned-gas elements
             mean_shape = 0.0
             n_born = 0
@@ -706,11 +693,17 @@ def simulate_point(inputs, params, table, out, trace):
                     slice_shape_t[k] *= math.exp(math.log(p_new / p) / cp_k)
                 elif x_b >= (k + 0.5) / n_slices:
                     slice_born[k] = True
+                    # warm start from the previous element (or the ignition flame for the first one)
                     for q in range(6):
-                        slice_state[k, q] = eq_state[q]
+                        slice_state[k, q] = slice_state[k - 1, q] if k > 0 else eq_state[q]
+                    t_warm = slice_t_solved[k - 1] if k > 0 else t_b_solved
                     for j in range(N_PRODUCTS):
-                        x_work[j] = x_b_eq[j]
-                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p_new, slice_state[k], x_work, t_b, t_b_solved)
+                        x_work[j] = slice_x[k - 1, j] if k > 0 else x_b_eq[j]
+                    if k > 0:
+                        predict_state(table, slice_state[k], t_warm, slice_p_solved[k - 1], t_warm, p_new, x_work)
+                    else:
+                        predict_state(table, slice_state[k], t_warm, p_b_solved, t_warm, p_new, x_work)
+                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p_new, slice_state[k], x_work, t_b, t_warm)
                     slice_t_solved[k] = t_k0
                     slice_p_solved[k] = p_new
                     if not (t_k0 > 0.0):
@@ -760,6 +753,22 @@ def simulate_point(inputs, params, table, out, trace):
                 slice_no[k] = no_conc / (rho * 1e-6)
                 rate = co_relaxation_rate_per_s(t_k, p_new, x_work[I_OH], x_work[I_O2])
                 slice_co[k] = co_step(slice_co[k], x_work[I_CO] / mw, rate, dt_s)
+            # the burned zone's composition (for its energy) is the mole-weighted mean of its elements
+            if n_born > 0:
+                total = 0.0
+                for j in range(N_PRODUCTS):
+                    acc = 0.0
+                    for k in range(n_slices):
+                        if slice_born[k]:
+                            acc += slice_x[k, j] / slice_mw[k]
+                    x_b_eq[j] = acc
+                    total += acc
+                for j in range(N_PRODUCTS):
+                    x_b_eq[j] /= total
+                n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
+                for j in range(N_PRODUCTS):
+                    n_b_vec[j] = n_b_total * x_b_eq[j]
+                accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
         else:
             t_u = t_new
             t_b = t_new
