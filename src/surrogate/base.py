@@ -1,0 +1,52 @@
+"""``ScaledRegressor``: the sklearn-style base class of every surrogate model.
+
+It owns what all models share: input checks, the paper's MinMax+Standard scaling of inputs and outputs
+(fitted in ``fit``), and the inverse transform of predictions, so that ``predict`` always returns
+original units. Subclasses implement ``_fit_scaled(Xs, ys)`` and ``_predict_scaled(Xs)`` on scaled
+float64 arrays of shape (n, n_features) and (n, n_outputs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.utils.validation import check_is_fitted
+
+from surrogate.scaling import MinMaxStandardScaler
+from surrogate.validation import check_X, check_X_y
+
+__all__ = ["ScaledRegressor"]
+
+
+class ScaledRegressor(RegressorMixin, BaseEstimator):
+    """Base class: scale inputs and outputs in ``fit``, inverse-transform in ``predict``.
+
+    Fitted attributes
+    -----------------
+    x_scaler_, y_scaler_ : MinMaxStandardScaler
+    n_features_in_, n_outputs_ : int
+    y_ndim_ : int, 1 if ``y`` was 1-D (then ``predict`` returns 1-D), else 2.
+    """
+
+    def fit(self, X, y):
+        X, y2, was_1d = check_X_y(X, y)
+        self.x_scaler_ = MinMaxStandardScaler().fit(X)
+        self.y_scaler_ = MinMaxStandardScaler().fit(y2)
+        self.n_features_in_ = X.shape[1]
+        self.n_outputs_ = y2.shape[1]
+        self.y_ndim_ = 1 if was_1d else 2
+        self._fit_scaled(self.x_scaler_._forward(X), self.y_scaler_._forward(y2))
+        return self
+
+    def predict(self, X):
+        check_is_fitted(self, "x_scaler_")
+        X = check_X(X, self.n_features_in_)
+        ys = np.asarray(self._predict_scaled(self.x_scaler_._forward(X)), dtype=np.float64)
+        y = self.y_scaler_._inverse(ys.reshape(len(X), self.n_outputs_))
+        return y[:, 0] if self.y_ndim_ == 1 else y
+
+    def _fit_scaled(self, Xs: np.ndarray, ys: np.ndarray) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _predict_scaled(self, Xs: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError

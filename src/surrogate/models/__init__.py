@@ -1,0 +1,1 @@
+"""Surrogate estimators: ``classical`` (scikit-learn, XGBoost, LightGBM) and ``dnn`` (Lightning)."""
