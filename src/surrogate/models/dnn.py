@@ -1,0 +1,225 @@
+"""``DNNRegressor``: the paper's DNN as an sklearn-style estimator, trained by Lightning.
+
+Architecture (``surrogate.models.network.MLP``): n_inputs -> ``hidden_layers`` x Dense(``units``, ReLU)
+named HL0.. -> linear output layer; paper values 10 -> 6 x 16 -> 5. Training: Adam (lr 1e-3), mean squared
+error on the MinMax+Standard-scaled outputs, ``epochs`` epochs of shuffled mini-batches of ``batch_size``
+(paper protocol: epochs=50, batch_size=16). ``predict`` returns original units.
+
+Reproducibility: ``random_state`` seeds a ``numpy.random.SeedSequence`` that is split into one seed for the
+weight initialisation and one for the per-epoch shuffles (a third child seeds ``fit_transfer``'s
+shuffles). Only local ``torch.Generator`` objects are used; no global RNG is read or changed. On CPU the
+same seed gives bit-identical weights.
+
+Transfer learning (``fit_transfer``): continue from the fitted network with the named layers frozen
+(``requires_grad=False``, default HL0-HL2) and the others (default HL3-HL5 and the output layer) trained
+on new data with a fresh Adam state. The scalers fitted on the original training data are kept, not
+refitted: the frozen layers were learned on inputs in that scaling, and out-of-range data (e.g. 20 % more
+fuel) must reach them as out-of-range values, not be squeezed back into [0, 1].
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import warnings
+
+import numpy as np
+import torch
+from sklearn.utils import check_random_state
+from sklearn.utils.validation import check_is_fitted
+
+from surrogate.base import ScaledRegressor
+from surrogate.models.network import MLP, init_glorot_uniform_
+from surrogate.validation import check_X_y
+
+__all__ = ["DNNRegressor"]
+
+_BACKENDS = ("manual", "autograd")
+
+
+def _seed_sequence(random_state) -> np.random.SeedSequence:
+    if random_state is None:
+        return np.random.SeedSequence()
+    if isinstance(random_state, (int, np.integer)):
+        return np.random.SeedSequence(int(random_state))
+    return np.random.SeedSequence(int(check_random_state(random_state).randint(2**31 - 1)))
+
+
+def _torch_generator(seq: np.random.SeedSequence) -> torch.Generator:
+    g = torch.Generator()
+    g.manual_seed(int(seq.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)))
+    return g
+
+
+@contextlib.contextmanager
+def _torch_threads(n):
+    if n is None:
+        yield
+        return
+    old = torch.get_num_threads()
+    torch.set_num_threads(int(n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+@contextlib.contextmanager
+def _quiet_lightning(verbose: bool):
+    """Silence Lightning's start-up banners (GPU/TPU availability, 'max_epochs reached') unless verbose."""
+    if verbose:
+        yield
+        return
+    loggers = [logging.getLogger(n) for n in ("lightning.pytorch", "lightning.fabric", "lightning")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.WARNING)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", module=r"lightning(\.|$)")
+            yield
+    finally:
+        for lg, lv in zip(loggers, levels):
+            lg.setLevel(lv)
+
+
+class DNNRegressor(ScaledRegressor):
+    """Paper DNN: 10 -> six Dense(16, ReLU) HL0..HL5 -> 5, Adam + MSE, epochs=50, batch_size=16.
+
+    Parameters
+    ----------
+    hidden_layers, units : int
+        Number of hidden Dense layers (named HL0..) and units in each; paper 6 and 16.
+    epochs, batch_size : int
+        Training protocol; paper 50 and 16 (one Adam update per batch).
+    learning_rate : float
+        Adam step size (Keras' default 1e-3).
+    backend : {"manual", "autograd"}
+        How gradients are computed: hand-written flat-buffer backpropagation (fast on CPU) or autograd.
+        Same maths; see ``surrogate.models.lightning_module``.
+    batches_per_step : int
+        Adam updates per Lightning training step (framework overhead is paid once per step).
+    num_threads : int or None
+        ``torch.set_num_threads`` during training (restored afterwards); None leaves it unchanged.
+    accelerator : str
+        Lightning accelerator ("cpu", "gpu", "auto"). Bit-identical reproducibility is promised on CPU.
+    random_state : int, RandomState or None
+    verbose : bool
+        Show Lightning's progress bar and messages.
+
+    Fitted attributes
+    -----------------
+    network_ : MLP (on CPU after training)
+    seed_ : int, the root entropy actually used (log it to reproduce a ``random_state=None`` run)
+    loss_curve_, epoch_wall_s_ : list of float, per-epoch training MSE (scaled units) and wall time [s]
+    frozen_layers_, transfer_loss_curve_, transfer_epoch_wall_s_ : set by ``fit_transfer``
+    plus ``x_scaler_``, ``y_scaler_``, ``n_features_in_``, ``n_outputs_`` from ``ScaledRegressor``.
+    """
+
+    def __init__(self, hidden_layers=6, units=16, epochs=50, batch_size=16, learning_rate=1e-3,
+                 backend="manual", batches_per_step=256, num_threads=None, accelerator="cpu",
+                 random_state=None, verbose=False):
+        self.hidden_layers = hidden_layers
+        self.units = units
+        self.epochs = epochs
+        self.batch_size = batch_size
+        self.learning_rate = learning_rate
+        self.backend = backend
+        self.batches_per_step = batches_per_step
+        self.num_threads = num_threads
+        self.accelerator = accelerator
+        self.random_state = random_state
+        self.verbose = verbose
+
+    # -- parameter checks -------------------------------------------------------------------------
+    @staticmethod
+    def _positive_int(name, value):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be a positive integer; got {value!r}")
+        return int(value)
+
+    def _check_params(self):
+        for name in ("hidden_layers", "units", "epochs", "batch_size", "batches_per_step"):
+            self._positive_int(name, getattr(self, name))
+        if not (isinstance(self.learning_rate, (int, float)) and self.learning_rate > 0):
+            raise ValueError(f"learning_rate must be a positive number; got {self.learning_rate!r}")
+        if self.backend not in _BACKENDS:
+            raise ValueError(f"backend must be one of {_BACKENDS}; got {self.backend!r}")
+
+    # -- training ---------------------------------------------------------------------------------
+    def _fit_scaled(self, Xs, ys):
+        self._check_params()
+        seq = _seed_sequence(self.random_state)
+        self.seed_ = int(seq.entropy) if isinstance(seq.entropy, int) else seq.entropy
+        init_seq, shuffle_seq, _ = seq.spawn(3)
+        net = MLP(Xs.shape[1], ys.shape[1], int(self.hidden_layers), int(self.units))
+        init_glorot_uniform_(net, _torch_generator(init_seq))
+        losses, walls = self._train(net, Xs, ys, int(self.epochs), int(self.batch_size),
+                                    float(self.learning_rate), _torch_generator(shuffle_seq))
+        self.network_ = net
+        self.loss_curve_, self.epoch_wall_s_ = losses, walls
+
+    def _train(self, net, Xs, ys, epochs, batch_size, lr, generator):
+        import lightning as L  # imported on use: predicting with a fitted model needs no Lightning
+
+        from surrogate.models.batches import ShuffledChunks
+        from surrogate.models.lightning_module import MLPModule
+
+        X = torch.from_numpy(np.ascontiguousarray(Xs, dtype=np.float32))
+        y = torch.from_numpy(np.ascontiguousarray(ys, dtype=np.float32))
+        data = ShuffledChunks(X, y, batch_size, int(self.batches_per_step), generator)
+        module = MLPModule(net, lr, batch_size, self.backend)
+        with _torch_threads(self.num_threads), _quiet_lightning(self.verbose):
+            trainer = L.Trainer(
+                max_epochs=epochs, accelerator=self.accelerator, devices=1, logger=False,
+                enable_checkpointing=False, enable_progress_bar=bool(self.verbose),
+                enable_model_summary=False, num_sanity_val_steps=0, barebones=not self.verbose,
+            )
+            trainer.fit(module, train_dataloaders=data)
+        net.cpu()
+        return list(module.epoch_loss), list(module.epoch_wall_s)
+
+    def _predict_scaled(self, Xs):
+        check_is_fitted(self, "network_")
+        x = torch.from_numpy(np.ascontiguousarray(Xs, dtype=np.float32))
+        with torch.inference_mode():
+            return self.network_(x).numpy()
+
+    # -- transfer learning ------------------------------------------------------------------------
+    def fit_transfer(self, X, y, freeze=("HL0", "HL1", "HL2"), epochs=None, batch_size=None,
+                     learning_rate=None, random_state=None):
+        """Continue training the fitted network on (X, y) with the layers in ``freeze`` frozen.
+
+        Frozen layers get ``requires_grad=False`` and are left bit-identical; all other layers (by default
+        HL3-HL5 and the output layer) are trained with a fresh Adam state. The original ``x_scaler_`` and
+        ``y_scaler_`` are kept (see the module docstring). ``epochs``, ``batch_size`` and
+        ``learning_rate`` default to the estimator's; ``random_state`` seeds the shuffles (default: derived
+        from ``seed_``). Returns ``self``.
+        """
+        check_is_fitted(self, "network_")
+        self._check_params()
+        X, y2, _ = check_X_y(X, y, n_features=self.n_features_in_, n_outputs=self.n_outputs_)
+        if isinstance(freeze, str):
+            freeze = (freeze,)
+        names = self.network_.layer_names
+        unknown = [f for f in freeze if f not in names]
+        if unknown:
+            raise ValueError(f"freeze names unknown layer(s) {unknown}; the layers are {list(names)}")
+        if set(freeze) >= set(names):
+            raise ValueError("freeze lists every layer; nothing would be trained")
+        epochs = self._positive_int("epochs", self.epochs if epochs is None else epochs)
+        batch_size = self._positive_int("batch_size", self.batch_size if batch_size is None else batch_size)
+        lr = float(self.learning_rate if learning_rate is None else learning_rate)
+        if not lr > 0:
+            raise ValueError(f"learning_rate must be positive; got {lr}")
+        if random_state is None:
+            seq = np.random.SeedSequence(self.seed_).spawn(3)[2]
+        else:
+            seq = _seed_sequence(random_state)
+        for name, layer in zip(names, self.network_.layers()):
+            layer.requires_grad_(name not in freeze)
+        losses, walls = self._train(self.network_, self.x_scaler_._forward(X), self.y_scaler_._forward(y2),
+                                    epochs, batch_size, lr, _torch_generator(seq))
+        self.frozen_layers_ = tuple(n for n in names if n in freeze)
+        self.transfer_loss_curve_, self.transfer_epoch_wall_s_ = losses, walls
+        return self
