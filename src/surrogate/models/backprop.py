@@ -57,8 +57,11 @@ class FlatMLP:
                     view = self.flat[o:o + n].view_as(p)
                     view.copy_(p)
                     p.data = view  # the module's parameter now aliases the flat buffer
+                    gview = self.grad[o:o + n].view_as(p)
+                    if p.requires_grad:
+                        p.grad = gview  # so net.parameters() show the gradients, as after autograd
                     store_p.append(view)
-                    store_g.append(self.grad[o:o + n].view_as(p))
+                    store_g.append(gview)
                     o += n
                 bounds.append((start, o))
         self.Wt = [w.t() for w in self.W]

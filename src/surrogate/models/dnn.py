@@ -152,7 +152,8 @@ class DNNRegressor(ScaledRegressor):
         seq = _seed_sequence(self.random_state)
         self.seed_ = int(seq.entropy) if isinstance(seq.entropy, int) else seq.entropy
         init_seq, shuffle_seq, _ = seq.spawn(3)
-        net = MLP(Xs.shape[1], ys.shape[1], int(self.hidden_layers), int(self.units))
+        with torch.random.fork_rng(devices=[]):  # nn.Linear's own init draws from the global RNG
+            net = MLP(Xs.shape[1], ys.shape[1], int(self.hidden_layers), int(self.units))
         init_glorot_uniform_(net, _torch_generator(init_seq))
         losses, walls = self._train(net, Xs, ys, int(self.epochs), int(self.batch_size),
                                     float(self.learning_rate), _torch_generator(shuffle_seq))
