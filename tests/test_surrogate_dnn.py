@@ -187,3 +187,21 @@ def test_bad_hyperparameters_are_named(param, value):
     X, y = _simple_problem(50, 0)
     with pytest.raises(ValueError, match=param):
         DNNRegressor(**{param: value}).fit(X, y)
+
+
+def test_predict_follows_the_network_and_survives_pickling(fitted):
+    import copy
+    import pickle
+
+    base, X, _ = fitted
+    model = copy.deepcopy(base)
+    p0 = model.predict(X[:5])
+    np.testing.assert_allclose(model.predict(X[:1])[0], p0[0], rtol=1e-6)  # single row == batch row
+    twin = pickle.loads(pickle.dumps(model))
+    np.testing.assert_array_equal(twin.predict(X[:5]), p0)
+    other = DNNRegressor(epochs=1, random_state=99).fit(X, fitted[2])
+    model.network_.load_state_dict(other.network_.state_dict())  # in place: seen by predict
+    assert not np.allclose(model.predict(X[:5]), p0)
+    np.testing.assert_allclose(model.predict(X[:5]), other.predict(X[:5]), rtol=1e-6)  # same scalers
+    model.network_ = copy.deepcopy(base.network_)  # replaced: seen by predict
+    np.testing.assert_array_equal(model.predict(X[:5]), p0)

@@ -29,7 +29,7 @@ from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
 from surrogate.base import ScaledRegressor
-from surrogate.models.network import MLP, init_glorot_uniform_
+from surrogate.models.network import MLP, inference_forward, init_glorot_uniform_
 from surrogate.validation import check_X_y
 
 __all__ = ["DNNRegressor"]
@@ -178,13 +178,36 @@ class DNNRegressor(ScaledRegressor):
             )
             trainer.fit(module, train_dataloaders=data)
         net.cpu()
+        self.__dict__.pop("_inference_cache", None)  # parameter storage was rebound during training
         return list(module.epoch_loss), list(module.epoch_wall_s)
 
     def _predict_scaled(self, Xs):
-        check_is_fitted(self, "network_")
         x = torch.from_numpy(np.ascontiguousarray(Xs, dtype=np.float32))
+        weights_t, biases = self._inference_params()
         with torch.inference_mode():
-            return self.network_(x).numpy()
+            return inference_forward(x, weights_t, biases).numpy()
+
+    def _inference_params(self):
+        """Detached, transposed views of ``network_``'s parameters, for ``inference_forward``.
+
+        The views share storage with the parameters, so in-place changes (``load_state_dict``, optimiser
+        steps) are seen. They are rebuilt after every training call and when ``network_`` is replaced;
+        code that swaps a parameter's storage by hand (``p.data = ...``) must delete ``_inference_cache``.
+        """
+        net = self.network_
+        cache = self.__dict__.get("_inference_cache")
+        if cache is None or cache[0] is not net:
+            layers = net.layers()
+            weights_t = [layer.linear.weight.detach().t() for layer in layers]
+            biases = [layer.linear.bias.detach() for layer in layers]
+            cache = (net, (weights_t, biases))
+            self.__dict__["_inference_cache"] = cache
+        return cache[1]
+
+    def __getstate__(self):
+        state = super().__getstate__()
+        state.pop("_inference_cache", None)  # views are rebuilt on first predict after unpickling
+        return state
 
     # -- transfer learning ------------------------------------------------------------------------
     def fit_transfer(self, X, y, freeze=("HL0", "HL1", "HL2"), epochs=None, batch_size=None,

@@ -13,7 +13,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-__all__ = ["Dense", "MLP", "init_glorot_uniform_"]
+__all__ = ["Dense", "MLP", "init_glorot_uniform_", "inference_forward"]
 
 
 class Dense(nn.Module):
@@ -67,3 +67,16 @@ def init_glorot_uniform_(net: MLP, generator: torch.Generator) -> MLP:
         nn.init.xavier_uniform_(layer.linear.weight, generator=generator)
         nn.init.zeros_(layer.linear.bias)
     return net
+
+
+def inference_forward(x: torch.Tensor, weights_t, biases) -> torch.Tensor:
+    """Forward pass on detached parameters: ``weights_t[i]`` is layer i's weight transposed (in, out).
+
+    Same maths as ``MLP.forward``; run under ``torch.inference_mode`` on tensors that do not require grad,
+    this skips autograd bookkeeping and halves the single-configuration latency.
+    """
+    h = x
+    last = len(weights_t) - 1
+    for i in range(last):
+        h = torch.addmm(biases[i], h, weights_t[i]).relu_()
+    return torch.addmm(biases[last], h, weights_t[last])
