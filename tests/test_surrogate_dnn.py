@@ -8,7 +8,7 @@ from torch.nn import functional as F
 
 from surrogate.models.backprop import FlatMLP
 from surrogate.models.dnn import DNNRegressor
-from surrogate.models.network import MLP, init_glorot_uniform_
+from surrogate.models.network import MLP, inference_forward, init_glorot_uniform_
 
 
 def _simple_problem(n, seed):
@@ -47,6 +47,8 @@ def test_architecture_matches_the_paper(fitted):
     for layer in net.layers():
         h = layer(h)
     torch.testing.assert_close(net(x), h, rtol=0, atol=0)
+    with torch.inference_mode():  # the prediction path computes the same function
+        torch.testing.assert_close(inference_forward(x, *fitted[0]._inference_params()), h.detach())
     hidden = net.HL0.linear(x)
     torch.testing.assert_close(net.HL0(x), torch.relu(hidden))
     assert sum(p.numel() for p in net.parameters()) == 10 * 16 + 16 + 5 * (16 * 16 + 16) + 16 * 5 + 5

@@ -13,13 +13,14 @@ original units). All share one constructor, so a Hydra ``_target_`` can point at
 * ``n_jobs``: for base estimators that parallelise themselves (``n_jobs`` argument: forests, bagging,
   k-NN, linear model, XGBoost, LightGBM) it goes to the base estimator; for the others (SVR, trees,
   AdaBoost, gradient boosting, Ridge) it goes to ``MultiOutputRegressor``, which then fits the outputs
-  in parallel processes. ``None`` keeps each library's default.
+  in parallel processes (prediction stays in-process). ``None`` keeps each library's default.
 
 Paper short names: lm rg knn svm dt rfr etr abr br gbr xgb, plus lgbm (LightGBM) beyond the paper.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from sklearn import ensemble, linear_model, neighbors, svm, tree
 from sklearn.multioutput import MultiOutputRegressor
 from sklearn.utils.validation import check_is_fitted
@@ -80,7 +81,10 @@ class ClassicalRegressor(ScaledRegressor):
 
     def _predict_scaled(self, Xs):
         check_is_fitted(self, "estimator_")
-        return self.estimator_.predict(Xs)
+        # In-process, one output after another (what MultiOutputRegressor.predict does with n_jobs=None):
+        # with an outer n_jobs, joblib would ship each fitted model to a worker on every call, which costs
+        # more than the prediction itself.
+        return np.column_stack([est.predict(Xs) for est in self.estimator_.estimators_])
 
 
 def _model(name, short, factory, random_state, n_jobs, doc, quiet=None):

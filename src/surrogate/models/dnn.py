@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import numbers
 import warnings
 
 import numpy as np
@@ -141,7 +142,8 @@ class DNNRegressor(ScaledRegressor):
     def _check_params(self):
         for name in ("hidden_layers", "units", "epochs", "batch_size", "batches_per_step"):
             self._positive_int(name, getattr(self, name))
-        if not (isinstance(self.learning_rate, (int, float)) and self.learning_rate > 0):
+        lr = self.learning_rate
+        if isinstance(lr, bool) or not isinstance(lr, numbers.Real) or not (lr > 0 and np.isfinite(lr)):
             raise ValueError(f"learning_rate must be a positive number; got {self.learning_rate!r}")
         if self.backend not in _BACKENDS:
             raise ValueError(f"backend must be one of {_BACKENDS}; got {self.backend!r}")
