@@ -13,8 +13,9 @@ separately, to the predict times, which grow with the number of support vectors)
 itself stays library-default SVR; ``--cap svm=0`` removes the cap and measures at ``--n``.
 
 Runtime is bounded by ``--models`` (comma list of short names), ``--n`` and the caps. The full default
-run (all models at 96,000 on 2 cores) takes roughly 10-15 minutes, dominated by the forests and
-gradient boosting.
+run (all models at 96,000, ``--n-jobs 2``, on 2 shared CPU cores under load) took about 40 minutes,
+dominated by the random forest, extra trees, gradient boosting and AdaBoost; use ``--models`` (and
+``--cap NAME=N``) to bound it.
 
     PYTHONPATH=src python benchmarks/classical_models.py --n 96000 --n-jobs 2 --json
     PYTHONPATH=src python benchmarks/classical_models.py --n 6000 --models lm,rg,knn,svm --json
