@@ -50,7 +50,7 @@ def rated_exhaust_flow_kg_per_s(engine: EngineGeometry, fuel: Fuel) -> float:
 
 
 def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_OCTANE, *, step_deg: float = 1.0,
-                      n_slices: int = 6, chemistry_substeps: int = 2) -> np.ndarray:
+                      n_slices: int = 4, chemistry_substeps: int = 2) -> np.ndarray:
     """The PARAM_FIELDS vector of one engine and fuel (typed parameters for the kernels)."""
     if not (0.05 <= step_deg <= 5.0):
         raise ValueError(f"step_deg must be within 0.05-5 deg, got {step_deg!r}")
@@ -183,7 +183,7 @@ def simulate(
     engine: EngineGeometry = SI_2L_4CYL_PFI,
     fuel: Fuel = ISO_OCTANE,
     step_deg: float = 1.0,
-    n_slices: int = 6,
+    n_slices: int = 4,
     chemistry_substeps: int = 2,
     raise_on_failure: bool = True,
 ) -> dict[str, np.ndarray]:
@@ -263,7 +263,7 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     engine = kwargs.pop("engine", SI_2L_4CYL_PFI)
     fuel = kwargs.pop("fuel", ISO_OCTANE)
     step_deg = kwargs.pop("step_deg", 1.0)
-    n_slices = kwargs.pop("n_slices", 6)
+    n_slices = kwargs.pop("n_slices", 4)
     chemistry_substeps = kwargs.pop("chemistry_substeps", 2)
     kwargs.setdefault("compression_ratio", engine.compression_ratio)
     kwargs.setdefault("wall_temperature_k", engine.wall_temperature_k)

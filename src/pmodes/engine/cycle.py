@@ -611,14 +611,8 @@ def simulate_point(inputs, params, table, out, trace):
             accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
 
         # ---- RK4 on (U, W, Q_w) ------------------------------------------------------------------------
-        # Woschni coefficient once per step from the step-start state (it varies slowly with angle).
-        v_start = cylinder_volume_m3(theta_deg * DEG, bore, stroke, rod, r_c)
-        p_mot = p_ref * math.exp(n_poly * math.log(v_ref / v_start))
         x_b_start = wiebe_burned_fraction(theta_deg, theta_start, duration) if ignited else 0.0
-        h_coef = woschni_coefficient_w_per_m2_k(
-            bore, p, t, mean_piston_speed, v_d, t_ref, p_ref, v_ref, p_mot, ignited and x_b_start > 0.0
-        )
-        hq = h_coef / omega_rad_s
+        burning = ignited and x_b_start > 0.0
         u0 = u_state
         t_stage = t
         for s in range(4):
@@ -650,6 +644,11 @@ def simulate_point(inputs, params, table, out, trace):
                 out[O_STATUS] = STATUS_TEMPERATURE_FAILED
                 return
             p_s = n_mix * R_UNIVERSAL * t_stage / v
+            if s != 2:  # Woschni at each distinct stage angle (stage 2 reuses the mid-step value)
+                p_mot = p_ref * math.exp(n_poly * math.log(v_ref / v))
+                hq = woschni_coefficient_w_per_m2_k(
+                    bore, p_s, t_stage, mean_piston_speed, v_d, t_ref, p_ref, v_ref, p_mot, burning
+                ) / omega_rad_s
             q_rate = hq * area * (t_stage - t_wall)  # J/rad
             k_w[s] = p_s * dv
             k_q[s] = q_rate
@@ -734,7 +733,7 @@ def simulate_point(inputs, params, table, out, trace):
                     continue
                 chemistry_active = True
                 predict_state(table, slice_state[k], slice_t_solved[k], slice_p_solved[k], t_k, p_new, slice_x[k])
-                it = equilibrium_track_tol(table, t_k, p_new, b_u, slice_state[k], x_work, 1, ELEMENT_TOLERANCE)
+                it = equilibrium_track_tol(table, t_k, p_new, b_u, slice_state[k], x_work, 1, ELEMENT_TOLERANCE, False)
                 slice_t_solved[k] = t_k
                 slice_p_solved[k] = p_new
                 n_eq_iter += it

@@ -540,12 +540,13 @@ def predict_state(table, state, T_old_K, p_old_Pa, T_new_K, p_new_Pa, x_prev):
 
 
 @njit
-def equilibrium_track_tol(table, T_K, p_Pa, b, state, x_out, n_iter, track_tolerance):
+def equilibrium_track_tol(table, T_K, p_Pa, b, state, x_out, n_iter, track_tolerance, project=True):
     """:func:`equilibrium_track` with the acceptance tolerance of the tracking steps as an argument.
 
     The engine's burned-gas elements need their radicals to ~1e-4 only, so they accept one Newton step at
-    ``track_tolerance = 1e-4`` (quadratic convergence from a warm start one crank-angle step away); the
-    element balances are still closed to rounding by the projection.
+    ``track_tolerance = 1e-4`` (quadratic convergence from a warm start one crank-angle step away). With
+    ``project`` (the default) the accepted composition's element balances are closed to rounding by a linear
+    projection; without it they hold to ``track_tolerance`` (relative), which saves a second linear solve.
 
     Does at most ``n_iter`` Newton iterations from the stored element potentials. When the residuals are then
     within :data:`TRACK_TOLERANCE` the result is accepted, its element balances are closed to rounding by a
@@ -562,7 +563,7 @@ def equilibrium_track_tol(table, T_K, p_Pa, b, state, x_out, n_iter, track_toler
         w[_W_LAM] = 0.0
         it = _iterate(p_Pa, lnN, n_iter, track_tolerance, w, state, x_out)
         if it >= 0:
-            if w[_W_RES] > TOLERANCE:
+            if project and w[_W_RES] > TOLERANCE:
                 _project_elements(w, x_out)
             return max(it, 1)
         if it == ERR_NOT_CONVERGED:
