@@ -1,4 +1,4 @@
-"""Shared Cantera oracle for the thermo tests (Cantera is a test dependency only), exposed as fixtures."""
+"""Shared test fixtures: the Cantera oracle (thermo/engine tests) and tiny synthetic data with one torch thread (surrogate tests)."""
 
 from __future__ import annotations
 
@@ -65,3 +65,22 @@ def cantera_oracle():
     """Cantera helpers: ``products()``, ``with_fuel(fuel)``, ``equilibrium(T_K, p_Pa, b)``, ``name(species)``."""
     pytest.importorskip("cantera")
     return _Oracle
+
+
+
+
+def pytest_configure(config):
+    try:
+        import torch
+    except ImportError:  # surrogate tests are skipped without the ml extra
+        return
+    torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="session")
+def tiny_data():
+    """200 training and 50 test points of the synthetic 10 -> 5 map (outputs in the hundreds or more)."""
+    from surrogate.synthetic import make_engine_like
+
+    X, y = make_engine_like(250, random_state=0)
+    return X[:200], y[:200], X[200:], y[200:]
