@@ -1,0 +1,35 @@
+# Root config of the experiment runner: python -m experiments.run [group=option ...] [key=value ...]
+# Groups (DESIGN.md §4): simulator, vehicle, sampling, dataset, model, transfer, tracking,
+# paths, experiment (presets for the paper's studies), hydra/launcher (basic | joblib | submitit_slurm);
+# train_size is a plain value (below).
+defaults:
+  - _self_
+  - paths: default
+  - simulator: pmodes
+  - vehicle: default
+  - sampling: paper
+  - dataset: paper
+  - model: dnn
+  - transfer: none
+  - tracking: local
+  - experiment: null       # a preset last, so that it can override any of the above
+
+# Training-set size in points: null = the whole training set (train-data-1: 64 x 1,500 = 96,000); N = k x 1,500
+# takes the first k drive cycles (cases). A plain value, not a config group, because Hydra refuses integer
+# group choices ("Config group override must be a string or a list"): train_size=48000.
+train_size: null
+seed: 20190417             # root seed; SeedSequence(seed).spawn(2) -> model, transfer (logged as seed.*)
+objective: test_1a/mape/mean  # the metric run() returns (what a sweeper minimises)
+
+hydra:
+  job:
+    chdir: false           # never change the working directory; every path comes from `paths`
+  run:
+    # sub-second time stamp: two jobs started in the same second never share a directory
+    dir: ${paths.output_dir}/runs/${now:%Y-%m-%d_%H-%M-%S-%f}
+  sweep:
+    dir: ${paths.output_dir}/multirun/${now:%Y-%m-%d_%H-%M-%S-%f}
+    subdir: ${hydra.job.num}
+  callbacks:
+    mlflow_sweep:          # creates the sweep's parent MLflow run before any job starts
+      _target_: experiments.tracking.MLflowSweepCallback

@@ -1,0 +1,13 @@
+# The paper's DNN: 10 -> six Dense(16, ReLU) HL0..HL5 -> 5, Adam + MSE, 50 epochs, batch 16 (Lightning).
+_target_: surrogate.models.dnn.DNNRegressor
+hidden_layers: 6
+units: 16
+epochs: 50
+batch_size: 16
+learning_rate: 0.001     # Adam step (Keras' default)
+backend: manual          # manual (hand-written backprop, fast on CPU) | autograd
+batches_per_step: 256    # Adam updates per Lightning step (framework overhead paid once per step)
+num_threads: null        # torch threads while training; null = torch's default
+accelerator: cpu         # bit-identical reproducibility is promised on CPU
+random_state: ???        # filled at run time from the root seed (seed.model)
+verbose: false

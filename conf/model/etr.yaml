@@ -1,0 +1,5 @@
+# Extremely randomised trees (ExtraTreesRegressor), one model per output (MultiOutputRegressor), library defaults as in the paper.
+_target_: surrogate.models.classical.ExtraTrees
+params: null             # hyperparameters of the base estimator; null = library defaults (the paper's setting)
+random_state: ???        # filled at run time from the root seed (ignored by models without randomness)
+n_jobs: null             # parallel jobs (see surrogate.models.classical); null = the library's default

@@ -1,0 +1,9 @@
+# pMODES through the campaign API (pmodes.campaign.build_dataset). Schema: experiments.schemas.SimulatorConfig.
+defaults:
+  - /schema/simulator@_here_: base
+  - _self_
+executor: process      # serial | process (local cores) | mpi (under mpiexec)
+workers: null          # worker processes; null = the available cores
+simulate_fn: null      # "module:function" of a case simulator; null = pmodes.campaign.simulate_case
+duration_s: null       # simulate only the first seconds of each commute (smoke runs); null = 1,500 s
+quiet: false           # log lines instead of a progress bar

@@ -1,0 +1,220 @@
+"""Datasets of a run: build or reuse them through the pMODES campaign API, load the model columns.
+
+Cache layout (``paths.data_dir``)::
+
+    <data_dir>/<key>/key.json          what the key was derived from (human-readable)
+    <data_dir>/<key>/<dataset>.h5      pmodes.campaign.build_dataset's merged file
+    <data_dir>/<key>/<dataset>.parts/  its shards (a killed build resumes from them)
+    <data_dir>/<key>/<dataset>.h5.sha256  cached content hash (size and mtime checked)
+
+``key`` is the first 16 hex digits of the SHA-256 of the resolved campaign configuration
+(``pmodes.campaign.load_config`` of the ``sampling`` group: levels, commutes, seed and dataset
+definitions), the case options (``simulator.duration_s``, ``vehicle.vehicle_id``), the case simulator
+(``module:function``), ``dataset.limit`` and the store format. Anything that changes the simulated
+numbers changes the key; the executor and the worker count do not (the campaign is bitwise identical
+across executors). A complete file (no failed cases) is reused as is; otherwise ``build_dataset``
+resumes it. Builds of one key are serialised by an ``flock`` on ``<key>/.lock``, so parallel jobs of a
+sweep simulate each dataset once.
+
+Training-set size: ``train_size = k x (points per case)`` takes the first ``k`` cases of the
+training set (the paper's 1,500 ... 96,000 points = 1 ... 64 drive cycles); anything else is an error.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import fcntl
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["DatasetError", "DatasetRef", "ModelData", "campaign_config", "case_options", "simulator_fn",
+           "cache_key", "ensure_dataset", "load_xy", "first_cases", "file_sha256"]
+
+
+class DatasetError(ValueError):
+    """A dataset cannot serve the run (missing columns, too few points, bad train_size)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class DatasetRef:
+    """A dataset on disk: campaign name, path, content hash and cache key."""
+
+    name: str
+    path: Path
+    sha256: str
+    key: str
+
+
+@dataclasses.dataclass
+class ModelData:
+    """The model columns of one dataset, in original units, with the case of every row."""
+
+    ref: DatasetRef
+    X: np.ndarray  # (n_points, n_inputs)
+    y: np.ndarray  # (n_points, n_targets)
+    case_id: np.ndarray  # (n_points,)
+    inputs: tuple
+    targets: tuple
+
+    @property
+    def case_ids(self) -> np.ndarray:
+        """Case ids in dataset order (each once)."""
+        _, first = np.unique(self.case_id, return_index=True)
+        return self.case_id[np.sort(first)]
+
+    def subset(self, mask: np.ndarray) -> "ModelData":
+        return dataclasses.replace(self, X=self.X[mask], y=self.y[mask], case_id=self.case_id[mask])
+
+
+def _plain(node):
+    from omegaconf import DictConfig, ListConfig, OmegaConf
+
+    if isinstance(node, (DictConfig, ListConfig)):
+        return OmegaConf.to_container(node, resolve=True)
+    return node
+
+
+def campaign_config(sampling) -> dict:
+    """The ``sampling`` group as a partial campaign configuration (None entries: campaign.toml's)."""
+    sampling = _plain(sampling) or {}
+    return {k: v for k, v in sampling.items() if v is not None}
+
+
+def case_options(simulator, vehicle):
+    """``pmodes.campaign.CaseOptions`` from the ``simulator`` and ``vehicle`` groups."""
+    from pmodes.campaign import CaseOptions
+
+    return CaseOptions(duration_s=simulator.duration_s, vehicle_id=vehicle.vehicle_id)
+
+
+def simulator_fn(simulator):
+    """The case simulator: ``simulator.simulate_fn`` (``module:function``) or pmodes.campaign.simulate_case."""
+    from pmodes.campaign import simulate_case
+    from pmodes.campaign.runner import resolve_simulator
+
+    return simulate_case if simulator.simulate_fn is None else resolve_simulator(simulator.simulate_fn)
+
+
+def cache_key(cfg) -> tuple[str, dict]:
+    """``(key, description)`` of the datasets a config asks for (see the module docstring)."""
+    from pmodes.campaign import FORMAT_VERSION, load_config
+
+    fn = simulator_fn(cfg.simulator)
+    description = {
+        "campaign": load_config(campaign_config(cfg.sampling) or None),
+        "options": case_options(cfg.simulator, cfg.vehicle).to_dict(),
+        "simulator": f"{fn.__module__}:{fn.__qualname__}",
+        "limit": cfg.dataset.limit,
+        "format_version": FORMAT_VERSION,
+    }
+    text = json.dumps(description, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16], description
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file, cached next to it (recomputed when its size or mtime changes)."""
+    path = Path(path)
+    stat = path.stat()
+    sidecar = path.with_name(path.name + ".sha256")
+    stamp = {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns}
+    with contextlib.suppress(OSError, ValueError, KeyError):
+        cached = json.loads(sidecar.read_text())
+        if {k: cached[k] for k in stamp} == stamp:
+            return cached["sha256"]
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    sidecar.write_text(json.dumps({**stamp, "sha256": digest.hexdigest()}))
+    return digest.hexdigest()
+
+
+@contextlib.contextmanager
+def _locked(directory: Path):
+    directory.mkdir(parents=True, exist_ok=True)
+    with open(directory / ".lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _complete(path: Path) -> bool:
+    if not path.is_file():
+        return False
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            return int(f.attrs["n_cases_failed"]) == 0 and int(f.attrs["n_cases_done"]) == int(f.attrs["n_cases"])
+    except (OSError, KeyError):
+        return False
+
+
+def ensure_dataset(cfg, name: str) -> DatasetRef:
+    """Reuse ``<data_dir>/<key>/<name>.h5`` when complete, else build (resume) it with the campaign API."""
+    from pmodes.campaign import build_dataset
+
+    key, description = cache_key(cfg)
+    directory = Path(cfg.paths.data_dir) / key
+    path = directory / f"{name}.h5"
+    with _locked(directory):
+        (directory / "key.json").write_text(json.dumps(description, sort_keys=True, indent=1))
+        if _complete(path):
+            print(f"{name}: cached {path}", file=sys.stderr, flush=True)
+        else:
+            sim = cfg.simulator
+            path = build_dataset(name, directory, executor=sim.executor, workers=sim.workers,
+                                 limit=cfg.dataset.limit, quiet=sim.quiet, simulate_fn=simulator_fn(sim),
+                                 config=campaign_config(cfg.sampling) or None,
+                                 options=case_options(sim, cfg.vehicle))
+        return DatasetRef(name=name, path=Path(path), sha256=file_sha256(path), key=key)
+
+
+def load_xy(ref: DatasetRef, inputs, targets) -> ModelData:
+    """Read the input and target columns of a dataset (failed cases have no rows and are skipped)."""
+    from pmodes.campaign import read_dataset
+
+    columns, attrs = read_dataset(ref.path)
+    inputs, targets = tuple(inputs), tuple(targets)
+    missing = [c for c in inputs + targets if c not in columns]
+    if missing:
+        raise DatasetError(f"{ref.name} ({ref.path}) has no column(s) {missing}; it has {sorted(columns)}")
+    if attrs.get("n_cases_failed"):
+        print(f"{ref.name}: {attrs['n_cases_failed']} failed case(s) are left out: {attrs['failed']}",
+              file=sys.stderr, flush=True)
+    X = np.column_stack([np.asarray(columns[c], dtype=np.float64) for c in inputs])
+    y = np.column_stack([np.asarray(columns[c], dtype=np.float64) for c in targets])
+    if len(X) == 0:
+        raise DatasetError(f"{ref.name} ({ref.path}) holds no points")
+    return ModelData(ref=ref, X=X, y=y, case_id=np.asarray(columns["case_id"]), inputs=inputs, targets=targets)
+
+
+def first_cases(data: ModelData, points) -> tuple[ModelData, int]:
+    """The first k cases of ``data`` holding exactly ``points`` points; ``(subset, k)``. None: all."""
+    ids = data.case_ids
+    counts = np.array([(data.case_id == i).sum() for i in ids])
+    if points is None:
+        return data, len(ids)
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points <= 0:
+        raise DatasetError(f"train_size must be a positive number of points, got {points!r}")
+    total = int(counts.sum())
+    per_case = sorted(set(counts.tolist()))
+    per = per_case[0] if len(per_case) == 1 else None
+    if points > total:
+        raise DatasetError(f"train_size = {points} is more than the {total} points of {data.ref.name} "
+                           f"({len(ids)} cases x {per or per_case} points)")
+    cumulative = np.cumsum(counts)
+    hit = np.nonzero(cumulative == points)[0]
+    if hit.size == 0:
+        raise DatasetError(f"train_size = {points} is not a whole number of drive cycles of "
+                           f"{data.ref.name}: it takes the first k cases, {per or per_case} points each "
+                           f"(e.g. {', '.join(str(int(c)) for c in cumulative[:3])}, ...)")
+    k = int(hit[0]) + 1
+    return data.subset(np.isin(data.case_id, ids[:k])), k

@@ -1,0 +1,67 @@
+"""Where the experiment runner finds its configs and the repository root, independent of the working directory.
+
+Hydra resolves a relative ``config_path`` against the declaring module, and ``python -m`` from another
+directory or an installed copy breaks naive layouts (Hydra issues #1788, #2125). So the runner looks the
+directories up explicitly, in this order:
+
+1. ``$MALTESE_CONF_DIR`` (the ``conf/`` directory) and ``$MALTESE_ROOT`` (the root for ``paths.root``),
+   for installed copies or a relocated config tree;
+2. the nearest directory above this file that holds ``conf/config.yaml`` and ``pyproject.toml`` (the git
+   checkout, ``pip install -e .``).
+
+The working directory is never consulted. ``register_resolvers`` adds the ``${maltese_root:}`` resolver
+that ``conf/paths/default.yaml`` uses.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from pathlib import Path
+
+__all__ = ["ConfigNotFoundError", "repo_root", "conf_dir", "register_resolvers"]
+
+CONF_ENV = "MALTESE_CONF_DIR"
+ROOT_ENV = "MALTESE_ROOT"
+
+
+class ConfigNotFoundError(FileNotFoundError):
+    """Neither ``$MALTESE_CONF_DIR`` nor a checkout above the package holds ``conf/config.yaml``."""
+
+
+@functools.lru_cache(maxsize=None)
+def _checkout_root(start: str) -> Path | None:
+    for parent in Path(start).resolve().parents:
+        if (parent / "conf" / "config.yaml").is_file() and (parent / "pyproject.toml").is_file():
+            return parent
+    return None
+
+
+def repo_root() -> Path:
+    """The repository root: ``$MALTESE_ROOT``, else the checkout that holds this package."""
+    env = os.environ.get(ROOT_ENV)
+    if env:
+        return Path(env).expanduser().resolve()
+    root = _checkout_root(__file__)
+    if root is None:
+        raise ConfigNotFoundError(
+            f"cannot find the MaLTESE repository root above {Path(__file__).resolve().parent}; set ${ROOT_ENV} "
+            f"(and ${CONF_ENV}) when experiments is installed outside a checkout")
+    return root
+
+
+def conf_dir() -> Path:
+    """The Hydra config directory: ``$MALTESE_CONF_DIR``, else ``<repo root>/conf``."""
+    env = os.environ.get(CONF_ENV)
+    path = Path(env).expanduser().resolve() if env else repo_root() / "conf"
+    if not (path / "config.yaml").is_file():
+        raise ConfigNotFoundError(f"{path} holds no config.yaml (from ${CONF_ENV} or the checkout)")
+    return path
+
+
+def register_resolvers() -> None:
+    """Register ``${maltese_root:}`` (idempotent; also needed in launcher worker processes)."""
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver("maltese_root"):
+        OmegaConf.register_new_resolver("maltese_root", lambda: str(repo_root()))

@@ -1,0 +1,277 @@
+"""``run(cfg)``: one experiment job, from datasets to a logged MLflow run. No Hydra context needed.
+
+Flow
+    1. check the tracking store (:func:`experiments.tracking.probe`) and ``train_size`` before any work;
+    2. split the root seed: ``SeedSequence(seed).spawn(2)`` -> model, transfer;
+    3. open the job's MLflow run (under the sweep's parent when there is one); everything below is
+       inside it, so a failure ends the run FAILED with its error (the ``finally`` ends it in every case);
+    4. build or reuse the datasets (:mod:`experiments.data`): the training set and every test set;
+    5. take the first ``train_size`` cases, instantiate ``cfg.model`` (``random_state`` = seed.model),
+       fit and time it, predict and time every test set, compute r/MAPE/MAE/RMSE per output;
+    6. optionally adapt to ``transfer.dataset`` (``fit_transfer`` or retraining) and evaluate again;
+    7. log params, the resolved config, dataset inputs (path + SHA-256), metrics, predictions, the model
+       with its signature; print a short table; return ``metrics[cfg.objective]``.
+
+Metric names: ``<test set>/<metric>/<output>`` (``test_1a/mape/no_ppm``), ``<test set>/<metric>/mean``,
+``<test set>/predict_time_s``, ``<test set>/predict_time_us_per_config``, ``fit_time_s``, and
+``predict_time_s`` / ``predict_time_us_per_config`` of the first test set (test_1a, the paper's Fig. 3b).
+"""
+
+from __future__ import annotations
+
+import copy
+import sys
+import time
+import traceback
+
+import numpy as np
+
+from experiments import data as datasets
+from experiments import tracking as trk
+
+__all__ = ["run", "split_seeds", "instantiate_model", "evaluate"]
+
+
+def split_seeds(seed: int) -> dict[str, int]:
+    """Named child seeds of the root seed (STYLE 9): model, transfer."""
+    children = np.random.SeedSequence(int(seed)).spawn(2)
+    return {name: int(child.generate_state(1)[0] >> 1) for name, child in zip(("model", "transfer"), children)}
+
+
+def instantiate_model(model_cfg, random_state: int):
+    """The estimator of ``cfg.model`` with the run-time ``random_state`` filled in."""
+    from hydra.utils import instantiate
+
+    return instantiate(model_cfg, random_state=int(random_state))
+
+
+def evaluate(model, test: datasets.ModelData):
+    """Predict ``test`` (timed) and compute the metrics; ``(per-output table, PredictTiming)``."""
+    from surrogate.metrics import per_output_metrics
+    from surrogate.timing import time_predict
+
+    timing = time_predict(model, test.X)
+    table = per_output_metrics(test.y, timing.y_pred, test.targets)
+    return table, timing
+
+
+def _flat(prefix: str, table, timing) -> dict[str, float]:
+    from surrogate.metrics import flatten_metrics
+
+    out = flatten_metrics(table, prefix)
+    for metric in next(iter(table.values())):
+        values = [row[metric] for row in table.values()]
+        out[f"{prefix}/{metric}/mean"] = float(np.mean(values))
+    out[f"{prefix}/predict_time_s"] = timing.total_s
+    out[f"{prefix}/predict_time_us_per_config"] = timing.per_config_s * 1e6
+    return out
+
+
+def _predictions_csv(test: datasets.ModelData, y_pred: np.ndarray) -> str:
+    import pandas as pd
+
+    frame = {"case_id": test.case_id}
+    for j, name in enumerate(test.targets):
+        frame[f"observed_{name}"] = test.y[:, j]
+        frame[f"predicted_{name}"] = y_pred[:, j]
+    return pd.DataFrame(frame).to_csv(index=False)
+
+
+def _log_dataset(ref: datasets.DatasetRef, context: str, columns) -> None:
+    import mlflow
+    from mlflow.data.dataset_source_registry import resolve_dataset_source
+    from mlflow.data.meta_dataset import MetaDataset
+    from mlflow.types import ColSpec, Schema
+
+    schema = Schema([ColSpec("double", c) for c in columns])
+    dataset = MetaDataset(source=resolve_dataset_source(str(ref.path)), name=ref.name, digest=ref.sha256[:32],
+                          schema=schema)
+    mlflow.log_input(dataset, context=context, tags={"sha256": ref.sha256, "path": str(ref.path),
+                                                     "cache_key": ref.key})
+
+
+def _requirements() -> list[str]:
+    from importlib import metadata
+
+    reqs = []
+    for dist in ("scikit-learn", "numpy", "scipy", "torch", "lightning", "xgboost-cpu", "lightgbm", "maltese"):
+        try:
+            reqs.append(f"{dist}=={metadata.version(dist)}")
+        except metadata.PackageNotFoundError:
+            continue
+    return reqs
+
+
+def _log_model(model, name: str, X: np.ndarray, y_pred: np.ndarray, inputs, targets) -> None:
+    import mlflow.sklearn
+    import pandas as pd
+    from mlflow.models import infer_signature
+
+    signature = infer_signature(pd.DataFrame(X[:5], columns=list(inputs)),
+                                pd.DataFrame(y_pred[:5], columns=list(targets)))
+    # cloudpickle: our estimator classes are not on skops' trusted list; explicit requirements skip
+    # MLflow's slow requirement inference (it loads the model in a subprocess).
+    mlflow.sklearn.log_model(model, name=name, signature=signature, serialization_format="cloudpickle",
+                             pip_requirements=_requirements())
+
+
+def _print_table(run_id, experiment, tables: dict, targets) -> None:
+    width = max(len(t) for t in targets)
+    head = " ".join(f"{s + ' r':>10} {s + ' MAPE%':>13}" for s in tables)
+    lines = [f"MLflow run {run_id} (experiment {experiment})", f"{'output':<{width}} {head}"]
+    for t in targets:
+        cells = " ".join(f"{tab[t]['r']:>10.4f} {tab[t]['mape']:>13.3f}" for tab in tables.values())
+        lines.append(f"{t:<{width}} {cells}")
+    print("\n".join(lines), flush=True)
+
+
+def _check_train_size(points) -> None:
+    if points is not None and (isinstance(points, bool) or not isinstance(points, int) or points <= 0):
+        raise datasets.DatasetError(f"train_size must be a positive number of points (k x 1,500 for "
+                                    f"the first k drive cycles), got {points!r}")
+
+
+def run(cfg) -> float:
+    """Run one job described by a composed config; return ``metrics[cfg.objective]`` (see module docstring)."""
+    import mlflow
+    from omegaconf import OmegaConf, open_dict
+
+    client = trk.probe(cfg.tracking)  # an unreachable store fails here, before any work
+    _check_train_size(cfg.train_size)
+    seeds = split_seeds(cfg.seed)
+    cfg = cfg.copy()
+    with open_dict(cfg):
+        cfg.model.random_state = seeds["model"]
+    experiment_id = trk.get_or_create_experiment(client, cfg.tracking)
+    parent = cfg.tracking.parent_run_id
+    model_name = str(cfg.model._target_).rsplit(".", 1)[-1]
+    size_tag = "all" if cfg.train_size is None else str(int(cfg.train_size))
+    tags = {"maltese.model": model_name, "maltese.model_target": str(cfg.model._target_),
+            "maltese.train_size": size_tag, "maltese.study": str(cfg.tracking.experiment_name),
+            **{str(k): str(v) for k, v in (cfg.tracking.tags or {}).items()}}
+    if parent:
+        tags["mlflow.parentRunId"] = str(parent)
+    run_name = cfg.tracking.run_name or f"{model_name}-{size_tag}"
+
+    mlflow.set_tracking_uri(trk.tracking_uri(cfg.tracking))
+    active = mlflow.start_run(experiment_id=experiment_id, run_name=run_name, tags=tags)
+    status = "FAILED"
+    try:
+        resolved = OmegaConf.to_container(cfg, resolve=True)
+        resolved.pop("hydra", None)
+        mlflow.log_params(trk.flatten_params(resolved))
+        mlflow.log_params({f"seed.{k}": v for k, v in seeds.items()})
+        mlflow.log_text(OmegaConf.to_yaml(resolved), "config.yaml")
+
+        inputs, targets = list(cfg.dataset.inputs), list(cfg.dataset.targets)
+        transfer = cfg.transfer
+        test_sets = {str(k): str(v) for k, v in cfg.dataset.test.items()}
+        if transfer.enabled:
+            test_sets.pop(str(transfer.name), None)  # evaluated on its held-out cases below
+        names = [cfg.dataset.train, *test_sets.values()] + ([transfer.dataset] if transfer.enabled else [])
+        refs = {name: datasets.ensure_dataset(cfg, name) for name in dict.fromkeys(names)}
+
+        train_all = datasets.load_xy(refs[cfg.dataset.train], inputs, targets)
+        train, n_cases = datasets.first_cases(train_all, cfg.train_size)
+        _log_dataset(train.ref, "train", inputs + targets)
+        mlflow.log_params({"train.n_points": len(train.X), "train.n_cases": n_cases})
+        tests = {}
+        for label, name in test_sets.items():
+            tests[label] = datasets.load_xy(refs[name], inputs, targets)
+            _log_dataset(refs[name], label, inputs + targets)
+
+        from surrogate.timing import time_fit
+
+        model = instantiate_model(cfg.model, seeds["model"])
+        fit = time_fit(model, train.X, train.y)
+        metrics = {"fit_time_s": fit.fit_s, "train/n_points": float(len(train.X))}
+        tables, predictions = {}, {}
+        for label, test in tests.items():
+            tables[label], timing = evaluate(model, test)
+            predictions[label] = (test, timing.y_pred)
+            metrics.update(_flat(label, tables[label], timing))
+        if tests:
+            first = next(iter(tests))
+            metrics["predict_time_s"] = metrics[f"{first}/predict_time_s"]
+            metrics["predict_time_us_per_config"] = metrics[f"{first}/predict_time_us_per_config"]
+
+        adapted = None
+        if transfer.enabled:
+            adapted, extra = _transfer(cfg, model, train, refs[transfer.dataset], inputs, targets, seeds,
+                                       tables, predictions)
+            metrics.update(extra)
+
+        mlflow.log_metrics(metrics)
+        for label, (test, y_pred) in predictions.items():
+            mlflow.log_text(_predictions_csv(test, y_pred), f"predictions/{label}.csv")
+        some = next(iter(predictions.values()), None)
+        X_sig = train.X if some is None else some[0].X
+        _log_model(model, "model", X_sig, model.predict(X_sig[:5]), inputs, targets)
+        if adapted is not None:
+            _log_model(adapted, "model_adapted", X_sig, adapted.predict(X_sig[:5]), inputs, targets)
+        if cfg.objective not in metrics:
+            raise KeyError(f"objective {cfg.objective!r} is not a metric of this run; metrics: {sorted(metrics)}")
+        _print_table(active.info.run_id, cfg.tracking.experiment_name, tables, targets)
+        status = "FINISHED"
+        return float(metrics[cfg.objective])
+    except KeyboardInterrupt:
+        status = "KILLED"
+        raise
+    except BaseException as exc:
+        mlflow.set_tag("error", f"{type(exc).__name__}: {exc}"[:5000])
+        mlflow.log_text(traceback.format_exc(), "error.txt")
+        print(f"MLflow run {active.info.run_id} FAILED: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+        raise
+    finally:
+        mlflow.end_run(status=status)
+
+
+def _transfer(cfg, model, train, ref, inputs, targets, seeds, tables, predictions):
+    """Adapt ``model`` to ``transfer.dataset``: its first ``adapt_cases`` cases; evaluate on the others."""
+    import mlflow
+    from sklearn.base import clone
+
+    from surrogate.timing import time_fit
+
+    transfer = cfg.transfer
+    label = str(transfer.name)
+    data = datasets.load_xy(ref, inputs, targets)
+    _log_dataset(ref, label, inputs + targets)
+    ids = data.case_ids
+    k = int(transfer.adapt_cases)
+    if not 1 <= k < len(ids):
+        raise datasets.DatasetError(f"transfer.adapt_cases = {k}, but {ref.name} has {len(ids)} case(s): at least "
+                                    "one case must be left to evaluate on")
+    adapt = data.subset(np.isin(data.case_id, ids[:k]))
+    held_out = data.subset(~np.isin(data.case_id, ids[:k]))
+    metrics = {}
+    tables[label], timing = evaluate(model, held_out)
+    predictions[label] = (held_out, timing.y_pred)
+    metrics.update(_flat(label, tables[label], timing))
+
+    method = str(transfer.method)
+    if method == "auto":
+        method = "finetune" if hasattr(model, "fit_transfer") else "retrain"
+    if method == "finetune":
+        if not hasattr(model, "fit_transfer"):
+            raise ValueError(f"transfer.method=finetune needs a model with fit_transfer; {type(model).__name__} "
+                             "has none (use auto or retrain)")
+        adapted = copy.deepcopy(model)
+        t0 = time.perf_counter()
+        adapted.fit_transfer(adapt.X, adapt.y, freeze=tuple(transfer.freeze), epochs=transfer.epochs,
+                             batch_size=transfer.batch_size, learning_rate=transfer.learning_rate,
+                             random_state=seeds["transfer"])
+        fit_s = time.perf_counter() - t0
+    elif method == "retrain":
+        adapted = clone(model)
+        fit_s = time_fit(adapted, np.vstack([train.X, adapt.X]), np.vstack([train.y, adapt.y])).fit_s
+    else:
+        raise ValueError(f"transfer.method must be auto, finetune or retrain; got {method!r}")
+    mlflow.log_params({"transfer.resolved_method": method, "transfer.adapt_points": len(adapt.X),
+                       "transfer.held_out_cases": len(ids) - k})
+    name = f"{label}_adapted"
+    tables[name], timing = evaluate(adapted, held_out)
+    predictions[name] = (held_out, timing.y_pred)
+    metrics.update(_flat(name, tables[name], timing))
+    metrics["transfer/fit_time_s"] = fit_s
+    return adapted, metrics
