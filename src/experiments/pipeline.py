@@ -20,9 +20,11 @@ Metric names: ``<test set>/<metric>/<output>`` (``test_1a/mape/no_ppm``), ``<tes
 from __future__ import annotations
 
 import copy
+import logging
 import sys
 import time
 import traceback
+import warnings
 
 import numpy as np
 
@@ -84,8 +86,11 @@ def _log_dataset(ref: datasets.DatasetRef, context: str, columns) -> None:
     from mlflow.types import ColSpec, Schema
 
     schema = Schema([ColSpec("double", c) for c in columns])
-    dataset = MetaDataset(source=resolve_dataset_source(str(ref.path)), name=ref.name, digest=ref.sha256[:32],
-                          schema=schema)
+    with warnings.catch_warnings():
+        # a local path matches the local-artifact source twice in MLflow's registry; harmless
+        warnings.filterwarnings("ignore", message="The specified dataset source can be interpreted")
+        source = resolve_dataset_source(str(ref.path))
+    dataset = MetaDataset(source=source, name=ref.name, digest=ref.sha256[:32], schema=schema)
     mlflow.log_input(dataset, context=context, tags={"sha256": ref.sha256, "path": str(ref.path),
                                                      "cache_key": ref.key})
 
@@ -111,8 +116,14 @@ def _log_model(model, name: str, X: np.ndarray, y_pred: np.ndarray, inputs, targ
                                 pd.DataFrame(y_pred[:5], columns=list(targets)))
     # cloudpickle: our estimator classes are not on skops' trusted list; explicit requirements skip
     # MLflow's slow requirement inference (it loads the model in a subprocess).
-    mlflow.sklearn.log_model(model, name=name, signature=signature, serialization_format="cloudpickle",
-                             pip_requirements=_requirements())
+    logger = logging.getLogger("mlflow.sklearn")
+    level = logger.level
+    logger.setLevel(logging.ERROR)  # its per-call warning about pickle formats; the choice is deliberate
+    try:
+        mlflow.sklearn.log_model(model, name=name, signature=signature, serialization_format="cloudpickle",
+                                 pip_requirements=_requirements())
+    finally:
+        logger.setLevel(level)
 
 
 def _print_table(run_id, experiment, tables: dict, targets) -> None:

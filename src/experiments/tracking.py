@@ -54,7 +54,7 @@ def _sqlite_path(uri: str) -> Path | None:
 
 
 def artifact_location(tracking) -> str | None:
-    """Artifact root for new experiments (see the module docstring)."""
+    """Artifact root for new experiments (see the module docstring); local stores add ``/<experiment>``."""
     if tracking.artifact_location:
         location = str(tracking.artifact_location)
         return Path(location).resolve().as_uri() if "://" not in location else location
@@ -110,7 +110,10 @@ def get_or_create_experiment(client, tracking) -> str:
                                            "tracking.experiment_name")
         return found.experiment_id
     try:
-        return client.create_experiment(name, artifact_location=artifact_location(tracking))
+        location = artifact_location(tracking)
+        if location is not None and not tracking.artifact_location:
+            location = f"{location}/{name}"  # one artifact folder per experiment (study) in the local store
+        return client.create_experiment(name, artifact_location=location)
     except Exception:
         found = client.get_experiment_by_name(name)  # another job created it first
         if found is None:
