@@ -136,6 +136,14 @@ def _print_table(run_id, experiment, tables: dict, targets) -> None:
     print("\n".join(lines), flush=True)
 
 
+def _short_name(target: str) -> str:
+    """The registry's short name of a model class path (``dnn``, ``rfr``, ...), else the class name."""
+    from surrogate.registry import MODEL_PATHS
+
+    names = {path: name for name, path in MODEL_PATHS.items()}
+    return names.get(target, target.rsplit(".", 1)[-1])
+
+
 def _check_train_size(points) -> None:
     if points is not None and (isinstance(points, bool) or not isinstance(points, int) or points <= 0):
         raise datasets.DatasetError(f"train_size must be a positive number of points (k x 1,500 for "
@@ -155,9 +163,9 @@ def run(cfg) -> float:
         cfg.model.random_state = seeds["model"]
     experiment_id = trk.get_or_create_experiment(client, cfg.tracking)
     parent = cfg.tracking.parent_run_id
-    model_name = str(cfg.model._target_).rsplit(".", 1)[-1]
+    model_name = _short_name(str(cfg.model._target_))
     size_tag = "all" if cfg.train_size is None else str(int(cfg.train_size))
-    tags = {"maltese.model": model_name, "maltese.model_target": str(cfg.model._target_),
+    tags = {"maltese.model": model_name, "maltese.model_class": str(cfg.model._target_),
             "maltese.train_size": size_tag, "maltese.study": str(cfg.tracking.experiment_name),
             **{str(k): str(v) for k, v in (cfg.tracking.tags or {}).items()}}
     if parent:
