@@ -14,7 +14,7 @@ defaults:
   - tracking: local
   - experiment: null       # a preset last, so that it can override any of the above
 
-# Training-set size in points: null = the whole training set (train-data-1: 64 x 1,500 = 96,000); N = k x 1,500
+# Training-set size in points: null (or all) = the whole training set (train-data-1: 64 x 1,500 = 96,000); N = k x 1,500
 # takes the first k drive cycles (cases). A plain value, not a config group, because Hydra refuses integer
 # group choices ("Config group override must be a string or a list"): train_size=48000.
 train_size: null

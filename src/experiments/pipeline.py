@@ -144,10 +144,17 @@ def _short_name(target: str) -> str:
     return names.get(target, target.rsplit(".", 1)[-1])
 
 
+def _train_points(value):
+    """``cfg.train_size`` as a number of points, or None for the whole training set (null or "all")."""
+    points = None if value is None or value == "all" else value
+    _check_train_size(points)
+    return points
+
+
 def _check_train_size(points) -> None:
     if points is not None and (isinstance(points, bool) or not isinstance(points, int) or points <= 0):
         raise datasets.DatasetError(f"train_size must be a positive number of points (k x 1,500 for "
-                                    f"the first k drive cycles), got {points!r}")
+                                    f"the first k drive cycles, or all), got {points!r}")
 
 
 def run(cfg) -> float:
@@ -156,7 +163,7 @@ def run(cfg) -> float:
     from omegaconf import OmegaConf, open_dict
 
     client = trk.probe(cfg.tracking)  # an unreachable store fails here, before any work
-    _check_train_size(cfg.train_size)
+    train_points = _train_points(cfg.train_size)
     seeds = split_seeds(cfg.seed)
     cfg = cfg.copy()
     with open_dict(cfg):
@@ -164,7 +171,7 @@ def run(cfg) -> float:
     experiment_id = trk.get_or_create_experiment(client, cfg.tracking)
     parent = cfg.tracking.parent_run_id
     model_name = _short_name(str(cfg.model._target_))
-    size_tag = "all" if cfg.train_size is None else str(int(cfg.train_size))
+    size_tag = "all" if train_points is None else str(int(train_points))
     tags = {"maltese.model": model_name, "maltese.model_class": str(cfg.model._target_),
             "maltese.train_size": size_tag, "maltese.study": str(cfg.tracking.experiment_name),
             **{str(k): str(v) for k, v in (cfg.tracking.tags or {}).items()}}
@@ -191,7 +198,7 @@ def run(cfg) -> float:
         refs = {name: datasets.ensure_dataset(cfg, name) for name in dict.fromkeys(names)}
 
         train_all = datasets.load_xy(refs[cfg.dataset.train], inputs, targets)
-        train, n_cases = datasets.first_cases(train_all, cfg.train_size)
+        train, n_cases = datasets.first_cases(train_all, train_points)
         _log_dataset(train.ref, "train", inputs + targets)
         mlflow.log_params({"train.n_points": len(train.X), "train.n_cases": n_cases})
         tests = {}
