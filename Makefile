@@ -4,18 +4,25 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run test test-slow bench clean
+.PHONY: setup run cycle test test-slow bench ui clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e ".[test,ml]"
+	$(PY) -m pip install --quiet -e ".[test,ml,experiments]"
 	touch $(STAMP)
 
 setup: $(STAMP)
 
 run: $(STAMP)
+	$(PY) -m experiments.run model=dnn train_size=48000
+
+cycle: $(STAMP)
 	$(PY) -m pmodes cycle --rpm 2000 --inlet-pressure-kpa 50
+
+# MLflow UI on 127.0.0.1 over the same store the runs write to
+ui: $(STAMP)
+	$(PY) -m mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlruns/mlflow.db --default-artifact-root $(CURDIR)/mlruns/artifacts --host 127.0.0.1 --port 5000
 
 test: $(STAMP)
 	$(PY) -m pytest -m "not slow" -q
@@ -25,6 +32,7 @@ test-slow: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/engine_cycle.py
+	$(PY) benchmarks/drive_cycle.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
