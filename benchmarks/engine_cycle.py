@@ -11,7 +11,27 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+
+COLD_COMPILE = """
+import time
+t0 = time.perf_counter()
+from pmodes.engine import simulate
+simulate([2000.0, 3000.0], 2.0e-4, [1.3e-5, 1.2e-5])
+print(time.perf_counter() - t0)
+"""
+
+
+def cold_compile_s() -> float:
+    """Import + first call in a fresh process with an empty numba cache (what a new worker pays)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = subprocess.run([sys.executable, "-c", COLD_COMPILE], env=env, capture_output=True, text=True,
+                             check=True, timeout=900)
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def varied_points(n: int, seed: int):
@@ -44,6 +64,7 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--skip-compile", action="store_true", help="do not measure the cold compile")
     args = parser.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -57,7 +78,8 @@ def main(argv=None) -> int:
     tiny = {k: v[:2] for k, v in points.items()}
     t0 = time.perf_counter()
     simulate(**tiny)
-    compile_s = time.perf_counter() - t0
+    cached_first_call_s = time.perf_counter() - t0
+    compile_s = cold_compile_s() if not args.skip_compile else float("nan")
 
     def timed(threads: int, fuelled: bool = True) -> list[float]:
         numba.set_num_threads(threads)
@@ -83,6 +105,7 @@ def main(argv=None) -> int:
         "us_per_point_motored": statistics.median(motored),
         "speedup_2_threads": statistics.median(one) / statistics.median(two),
         "compile_s": compile_s,
+        "cached_first_call_s": cached_first_call_s,
         "import_s": import_s,
         "mean_equilibrium_iterations_per_point": float(np.mean(result["equilibrium_iterations"])),
         "load_average_1min": os.getloadavg()[0],
