@@ -5,6 +5,7 @@ Each command lives in its own module with ``add_parser(subparsers)``, which sets
 
 Commands
     cycle   simulate one engine operating point and print its outputs (table or ``--json``).
+    drive   simulate drive cycles (vehicle, ECU, engine) second by second.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-COMMAND_MODULES = ("pmodes.engine.cli",)
+COMMAND_MODULES = ("pmodes.engine.cli", "pmodes.drive_cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

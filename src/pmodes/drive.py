@@ -324,7 +324,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     # ---- ECU actuators and the actual charge
     nom = ecu.NOMINAL
     turbo = maps.turbocharged
-    egr = ecu.external_egr(load)
+    egr = ecu.external_egr(load, settings.internal_egr_fraction)
     residual = np.full(n, settings.internal_egr_fraction) + egr
     t_in = ecu.charge_temperature_k(settings.ambient_temperature_k, p_in, p_amb, turbo)
     x_v = float(ecu.water_mole_fraction(settings.ambient_temperature_k, settings.relative_humidity, p_amb))
@@ -334,7 +334,9 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         t_in_nom = ecu.charge_temperature_k(nom.ambient_temperature_k, p_in, nom.ambient_pressure_pa, turbo)
         x_v_nom = float(ecu.water_mole_fraction(nom.ambient_temperature_k, nom.relative_humidity,
                                                 nom.ambient_pressure_pa))
-        air_ecu = ecu.trapped_air_mass_kg(engine, p_in, t_in_nom, x_v_nom, nom.internal_egr_fraction + egr)
+        # the ECU's air model assumes its own EGR schedule on top of the nominal internal EGR
+        air_ecu = ecu.trapped_air_mass_kg(engine, p_in, t_in_nom, x_v_nom,
+                                          nom.internal_egr_fraction + ecu.external_egr(load))
         phi_target = maps.lookup("phi", rpm, load)
         fuel_cyc = np.where(cutoff, 0.0, phi_target * air_ecu / afr_s)
     elif isinstance(cycle, DynoTrace) and cycle.air_fuel_ratio is not None:
@@ -402,6 +404,19 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     }
     for name in ENGINE_OUTPUT_COLUMNS:
         series[name] = out[name]
+    # drive-model friction (pmodes.ecu module docstring): correct the core's brake outputs
+    correction = ecu.friction_correction_nm(engine, rpm)
+    v_total = engine.displacement_per_cylinder_m3 * engine.n_cylinders
+    series["brake_torque_nm"] = out["brake_torque_nm"] + correction
+    series["fmep_bar"] = ecu.friction_mep_pa(rpm) * 1e-5
+    series["bmep_bar"] = series["brake_torque_nm"] * 4.0 * math.pi / v_total * 1e-5
+    power_kw = series["brake_torque_nm"] * rpm * math.pi / 30.0 * 1e-3
+    series["brake_power_kw"] = power_kw
+    firing = fuel_flow > 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        series["bsfc_g_per_kwh"] = np.where(firing & (power_kw > 0.0), fuel_flow * 3600.0 / power_kw, np.nan)
+        series["brake_efficiency"] = np.where(firing, power_kw * 1e3 / (fuel_flow * 1e-3 * fuel.lhv_J_per_kg),
+                                              np.nan)
     totals = _totals(series, cycle, driveline, fuel)
     return DriveResult(series=series, totals=totals, settings=settings, vehicle=vehicle,
                        cycle_name=getattr(cycle, "name", ""), maps=maps, driveline=driveline, cycle=cycle)

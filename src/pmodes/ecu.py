@@ -33,8 +33,22 @@ Spark (MBT-seeking)
     criterion, physics.md §14: maximum torque at CA50 6-12 deg aTDC), found by three secant steps on the
     engine core's CA50 per grid point. Knock is not modelled (no knock-limited retard).
 EGR
-    External EGR map: zero for the bundled PFI engines (no cooled external EGR). The residual fraction at
-    the engine is the swept internal EGR plus this map (kept as a hook; :data:`EXTERNAL_EGR_MAX` = 0).
+    ECU EGR map (cam-phasing internal EGR or external EGR, one lumped dilution): a part-load hump
+    x_EGR,ECU = :data:`EXTERNAL_EGR_MAX` 4u(1 - u) with :data:`EXTERNAL_EGR_MAX` = 0.20 (peak at half load,
+    zero at closed throttle and at full load), the dethrottling dilution that modern variable-valve-timing
+    engines run at part load. The residual fraction at the engine is the swept internal EGR plus this map,
+    so the swept value shifts the whole residual level. The ECU holds the total below the combustion-stability
+    limit :data:`MAX_TOTAL_DILUTION` = 0.30 by reducing its own share (never the swept internal EGR): above
+    ~0.35 the flame is too cold to form NO at all (NO must stay positive for the study's MAPE).
+Friction
+    Brake torque = gross indicated torque - pumping - friction, with the friction of
+    :func:`friction_mep_pa`: Barnes-Moss (Heywood 1988 eq. 13.15, the engine core's FMEP) times
+    :data:`FRICTION_FACTOR` = 0.55 (0.81 bar at 2,000 rpm, 2.0 bar at 6,000 rpm). Barnes-Moss is the *total* friction of 1980s engines at wide-open throttle,
+    i.e. it includes the WOT pumping loop and the engine-driven accessories; the drive model counts pumping
+    from the cycle (PMEP) and the accessory load on the vehicle side, and current low-friction engines
+    (roller followers, low-viscosity oil, low-tension rings) are well below it. The factor is one global
+    technology choice for every engine, not a per-vehicle fit; the engine core's own brake outputs are
+    corrected by the difference (see :func:`friction_correction_nm`).
 Torque inversion
     For a demand T at speed N the ECU interpolates the nominal brake-torque rows linearly in N and inverts
     them along u (rows are monotone in u); demands below the row minimum give u = 0 (closed throttle,
@@ -87,14 +101,20 @@ VOLUMETRIC_EFFICIENCY = 0.90
 ENRICHMENT_START_LOAD = 0.85
 FULL_LOAD_PHI = 1.10
 MBT_CA50_DEG_ATDC = 8.0
-EXTERNAL_EGR_MAX = 0.0
+EXTERNAL_EGR_MAX = 0.20
+FRICTION_FACTOR = 0.55
+MAX_TOTAL_DILUTION = 0.30
 BOOST_ONSET_RPM = 1000.0
 BOOST_FULL_RPM = 1800.0
 MAX_BOOST_PRESSURE_RATIO = 2.6
 COMPRESSOR_EFFICIENCY = 0.70
 INTERCOOLER_EFFECTIVENESS = 0.80
-TURBO_COMPRESSION_RATIO = 9.5  # typical of turbocharged SI engines (knock margin), vs 10.5 for the NA preset
-CALIBRATION_STEP_DEG = 1.0
+# Compression ratios of MY2015-2022 engines (the preset's 10.5 is a generic older design): naturally aspirated
+# port/direct-injection engines 11-13.5 (e.g. Toyota M20A 13.0, Hyundai G2.0 12.5, Honda K20C2 10.8), turbocharged
+# direct-injection engines 9.5-10.5 (knock margin under boost). Knock itself is not modelled.
+NA_COMPRESSION_RATIO = 12.0
+TURBO_COMPRESSION_RATIO = 10.0
+CALIBRATION_STEP_DEG = 2.0
 SPARK_LIMITS_DEG = (-10.0, 55.0)
 
 
@@ -150,6 +170,23 @@ def trapped_air_mass_kg(engine: EngineGeometry, inlet_pressure_pa, inlet_tempera
     return VOLUMETRIC_EFFICIENCY * rho * engine.displacement_per_cylinder_m3 * displaced
 
 
+def barnes_moss_fmep_pa(rpm):
+    """Total friction mep of Heywood (1988) eq. 13.15 [Pa] (the engine core's FMEP)."""
+    n_k = np.asarray(rpm, dtype=float) / 1000.0
+    return 1e5 * (0.97 + 0.15 * n_k + 0.05 * n_k * n_k)
+
+
+def friction_mep_pa(rpm):
+    """Rubbing friction mep of the drive model [Pa]: FRICTION_FACTOR x Barnes-Moss (module docstring)."""
+    return FRICTION_FACTOR * barnes_moss_fmep_pa(rpm)
+
+
+def friction_correction_nm(engine: EngineGeometry, rpm):
+    """Torque to add to the engine core's brake torque for the drive model's friction [N m]."""
+    v_total = engine.displacement_per_cylinder_m3 * engine.n_cylinders
+    return (barnes_moss_fmep_pa(rpm) - friction_mep_pa(rpm)) * v_total / (4.0 * math.pi)
+
+
 def target_phi(load):
     """Equivalence-ratio target vs normalised load u (stoichiometric, enrichment near full load)."""
     u = np.asarray(load, dtype=float)
@@ -157,10 +194,12 @@ def target_phi(load):
     return 1.0 + (FULL_LOAD_PHI - 1.0) * ramp
 
 
-def external_egr(load):
-    """External EGR map (zero for the bundled engines; a part-load bump scaled by EXTERNAL_EGR_MAX)."""
+def external_egr(load, internal_egr_fraction=None):
+    """ECU EGR map: EXTERNAL_EGR_MAX 4u(1-u), reduced so that internal + ECU EGR <= MAX_TOTAL_DILUTION."""
     u = np.asarray(load, dtype=float)
-    return EXTERNAL_EGR_MAX * np.clip(4.0 * u * (1.0 - u), 0.0, 1.0)
+    hump = EXTERNAL_EGR_MAX * np.clip(4.0 * u * (1.0 - u), 0.0, 1.0)
+    x_int = NOMINAL.internal_egr_fraction if internal_egr_fraction is None else internal_egr_fraction
+    return np.minimum(hump, np.maximum(MAX_TOTAL_DILUTION - x_int, 0.0))
 
 
 def boost_ratio(rpm, pr_max):
@@ -263,15 +302,16 @@ class EcuMaps:
 
 
 def engine_for(displacement_l: float, n_cylinders: int, turbocharged: bool) -> EngineGeometry:
-    """The SI preset scaled to a displacement and cylinder count (turbo: r_c = TURBO_COMPRESSION_RATIO)."""
+    """The SI preset scaled to a displacement and cylinder count, with the compression ratio of a current
+    engine of that kind (NA_COMPRESSION_RATIO or TURBO_COMPRESSION_RATIO)."""
     from dataclasses import replace
 
     from pmodes.engine import SI_2L_4CYL_PFI
 
     engine = SI_2L_4CYL_PFI.scaled(float(displacement_l), int(n_cylinders))
     if turbocharged:
-        engine = replace(engine, compression_ratio=TURBO_COMPRESSION_RATIO, name=engine.name + "-turbo")
-    return engine
+        return replace(engine, compression_ratio=TURBO_COMPRESSION_RATIO, name=engine.name + "-turbo")
+    return replace(engine, compression_ratio=NA_COMPRESSION_RATIO)
 
 
 def _nominal_inputs(engine, fuel, rpm, p_in, load, turbocharged):
@@ -390,7 +430,7 @@ def calibrate(engine: EngineGeometry, fuel: Fuel = ISO_OCTANE, turbocharged: boo
     p_in2 = MIN_INLET_PRESSURE_PA + load2 * (p_max2 - MIN_INLET_PRESSURE_PA)
     out, spark, phi, egr = _mbt_run(engine, fuel, rpm2.ravel(), p_in2.ravel(), load2.ravel(), turbocharged, step_deg)
     shape = rpm2.shape
-    brake = out["brake_torque_nm"].reshape(shape)
+    brake = (out["brake_torque_nm"] + friction_correction_nm(engine, rpm2.ravel())).reshape(shape)
     # the inversion needs rows strictly increasing in load (they are physically; guard against noise)
     brake = np.maximum.accumulate(brake + 1e-9 * np.arange(LOAD_GRID.size)[None, :], axis=1)
     maps = EcuMaps(
@@ -415,7 +455,7 @@ def _size_boost(engine, fuel, target_power_kw, step_deg) -> float:
     pr = np.array([1.0, 2.0])
     p_in = pr * NOMINAL.ambient_pressure_pa
     out, *_ = _mbt_run(engine, fuel, rpm, p_in, np.ones(2), True, step_deg, iterations=2)
-    power = out["brake_power_kw"]
+    power = out["brake_power_kw"] + friction_correction_nm(engine, rpm) * rpm * math.pi / 30.0 * 1e-3
     slope = (power[1] - power[0]) / (pr[1] - pr[0])
     if not slope > 0.0:
         return MAX_BOOST_PRESSURE_RATIO

@@ -1,0 +1,168 @@
+"""``python -m pmodes drive``: simulate drive cycles (or an engine dyno trace) for one or more vehicles.
+
+Examples::
+
+    python -m pmodes drive --cycle udds --cycle hwfet --json
+    python -m pmodes drive --cycle-file trace.csv --vehicle-file vehicles.csv --vehicle-id ID \
+        --series-out series.csv --plot run.png
+    python -m pmodes drive --dyno-file dyno.csv
+
+Bad input (a trace with NaN, negative speed or non-monotone time; a vehicle row missing a required field;
+an unknown cycle or vehicle id) prints one ``pmodes drive: ...`` line naming file, field, row and value
+and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+
+SUMMARY_KEYS = ("distance_km", "fuel_kg", "fuel_l_per_100km", "mpg", "co2_g_per_km", "no_g_per_km", "co_g_per_km",
+                "hc_g_per_km", "duration_s", "torque_limited_s", "fuel_cutoff_s")
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("drive", help="simulate drive cycles second by second (vehicle + ECU + engine)")
+    p.set_defaults(handler=run)
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--cycle", action="append", metavar="NAME",
+                     help="bundled cycle or commute name (repeatable; default udds)")
+    src.add_argument("--cycle-file", metavar="TRACE.csv", help="speed trace with columns time_s,speed_mps")
+    src.add_argument("--dyno-file", metavar="DYNO.csv",
+                     help="engine dyno trace: time_s,rpm,fuel_flow_g_per_s[,air_fuel_ratio,inlet_pressure_pa]")
+    p.add_argument("--vehicle-file", metavar="VEHICLES.csv", help="vehicle file (format of vehicles.csv); "
+                   "default the bundled vehicles")
+    p.add_argument("--vehicle-id", action="append", metavar="ID",
+                   help="vehicle id (repeatable; default: all rows of --vehicle-file, else the default vehicle)")
+    p.add_argument("--spark-offset-deg", type=float, default=0.0, help="spark offset from the ECU map [deg]")
+    p.add_argument("--gear-ratio-scale", type=float, default=1.0, help="scale of every gear ratio [-]")
+    p.add_argument("--ambient-temperature-k", type=float, default=298.15, help="ambient temperature [K]")
+    p.add_argument("--relative-humidity", type=float, default=0.5, help="relative humidity [-]")
+    p.add_argument("--internal-egr-fraction", type=float, default=0.05, help="internal EGR fraction [-]")
+    p.add_argument("--compression-ratio", type=float, help="compression ratio (default: the engine's)")
+    p.add_argument("--ambient-pressure-pa", type=float, default=101325.0, help="ambient pressure [Pa]")
+    p.add_argument("--shift-mode", default="normal", help="economy, normal or sport")
+    p.add_argument("--road-grade-fraction", type=float, default=0.0, help="road grade, rise over run [-]")
+    p.add_argument("--wind-speed-mps", type=float, default=0.0, help="head wind [m/s]")
+    p.add_argument("--decel-fuel-cutoff", action="store_true", help="cut fuel while coasting (off: paper protocol)")
+    p.add_argument("--step-deg", type=float, default=1.0, help="engine crank-angle step [deg]")
+    p.add_argument("--json", action="store_true", help="print one JSON list, an object per (vehicle, cycle)")
+    p.add_argument("--series-out", metavar="FILE.csv", help="write the per-second series of the (first) run")
+    p.add_argument("--plot", metavar="FILE.png", help="plot speed, rpm, gear, torque, fuel, NO, CO, T_exh vs time")
+
+
+def _clean(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_series_csv(result, path) -> None:
+    """Write ``result.series`` to a CSV, one row per second (units in the column names)."""
+    names = list(result.series)
+    columns = [result.series[n] for n in names]
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(names)
+        for i in range(len(result)):
+            writer.writerow([_format(c[i]) for c in columns])
+
+
+def _format(value):
+    if hasattr(value, "dtype") and value.dtype == bool:
+        return int(value)
+    v = float(value)
+    return "" if not math.isfinite(v) else repr(v) if not v.is_integer() else str(int(v))
+
+
+def plot_series(result, path) -> None:
+    """Speed, rpm, gear, torque, fuel flow, NO, CO and exhaust temperature against time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = result.series
+    panels = (("speed_mps", "speed [m/s]"), ("rpm", "engine speed [rpm]"), ("gear", "gear [-]"),
+              ("torque_nm", "torque [N m]"), ("fuel_flow_g_per_s", "fuel flow [g/s]"), ("no_ppm", "NO [ppm]"),
+              ("co_ppm", "CO [ppm]"), ("exhaust_temperature_k", "exhaust T [K]"))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 14), sharex=True)
+    for ax, (key, label) in zip(axes, panels):
+        ax.plot(s["time_s"], s[key], lw=0.8, label=key)
+        if key == "torque_nm":
+            ax.plot(s["time_s"], s["brake_torque_nm"], lw=0.6, label="brake_torque_nm")
+            ax.legend(loc="upper right", fontsize=7)
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{result.vehicle.name} - {result.cycle_name}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(args) -> int:
+    try:
+        return _run(args)
+    except (ValueError, KeyError, FileNotFoundError) as exc:
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"pmodes drive: {message}", file=sys.stderr)
+        return 2
+
+
+def _run(args) -> int:
+    from pmodes import drive
+    from pmodes.vehicle import load_cycle, load_vehicles, read_cycle_csv, read_dyno_trace_csv, read_vehicles_csv
+
+    settings = drive.DriveSettings(
+        spark_offset_deg=args.spark_offset_deg, gear_ratio_scale=args.gear_ratio_scale,
+        ambient_temperature_k=args.ambient_temperature_k, relative_humidity=args.relative_humidity,
+        internal_egr_fraction=args.internal_egr_fraction, compression_ratio=args.compression_ratio,
+        ambient_pressure_pa=args.ambient_pressure_pa, shift_mode=args.shift_mode,
+        road_grade_fraction=args.road_grade_fraction, wind_speed_mps=args.wind_speed_mps,
+        decel_fuel_cutoff=bool(args.decel_fuel_cutoff))
+    if args.dyno_file:
+        cycles = [read_dyno_trace_csv(args.dyno_file)]
+    elif args.cycle_file:
+        cycles = [read_cycle_csv(args.cycle_file)]
+    else:
+        cycles = [load_cycle(name) for name in (args.cycle or ["udds"])]
+    if args.vehicle_file:
+        pool = read_vehicles_csv(args.vehicle_file)
+        source = args.vehicle_file
+    else:
+        pool = load_vehicles()
+        source = "the bundled vehicles"
+    if args.vehicle_id:
+        by_id = {v.vehicle_id: v for v in pool}
+        missing = [i for i in args.vehicle_id if i not in by_id]
+        if missing:
+            raise ValueError(f"{source}: field 'vehicle_id': value {missing[0]!r}: no such vehicle")
+        vehicles = [by_id[i] for i in args.vehicle_id]
+    elif args.vehicle_file:
+        vehicles = pool
+    else:
+        vehicles = [drive.default_vehicle()]
+    records = []
+    first = None
+    for vehicle in vehicles:
+        for cycle in cycles:
+            result = drive.simulate(cycle, vehicle, settings, step_deg=args.step_deg)
+            first = first or result
+            record = {"vehicle_id": vehicle.vehicle_id, "vehicle_name": vehicle.name, "cycle": result.cycle_name}
+            record.update({k: _clean(float(result.totals[k])) for k in SUMMARY_KEYS})
+            records.append(record)
+            if not args.json:
+                t = result.totals
+                print(f"{vehicle.vehicle_id:<36} {result.cycle_name:<14} {t['distance_km']:7.2f} km "
+                      f"{t['fuel_l_per_100km']:6.2f} L/100km {t['mpg']:6.1f} mpg  CO2 {t['co2_g_per_km']:6.1f} "
+                      f"NO {t['no_g_per_km']:6.3f} CO {t['co_g_per_km']:6.3f} HC {t['hc_g_per_km']:6.3f} g/km")
+    if args.json:
+        print(json.dumps(records))
+    if args.series_out and first is not None:
+        write_series_csv(first, args.series_out)
+    if args.plot and first is not None:
+        plot_series(first, args.plot)
+    return 0

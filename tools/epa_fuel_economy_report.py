@@ -1,0 +1,117 @@
+"""Simulated fuel economy against EPA measurements for the vehicles with coast-down coefficients.
+
+For every vehicle of the vehicle file whose road load comes from EPA coast-down coefficients, simulate the
+hot UDDS (compared with ``derived_hot_udds_mpg_from_bags23``) and the HWFET (compared with
+``epa_raw_hwfet_mpg``), warm engine, iso-octane converted to gasoline litres (pmodes.drive docstring), with
+deceleration fuel cut-off on (the test vehicles have it). Prints a table and the median and 90th percentile
+of the absolute relative error per cycle; ``--json`` prints one JSON object instead.
+
+Usage::
+
+    python tools/epa_fuel_economy_report.py [--vehicle-file FILE] [--limit N] [--json] [--step-deg 2]
+
+``--limit N`` takes N vehicles evenly spread over the file (every k-th row), not the first N.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+CYCLES = (("udds", "derived_hot_udds_mpg_from_bags23"), ("hwfet", "epa_raw_hwfet_mpg"))
+MEDIAN_BOUND = 0.10
+P90_BOUND = 0.20
+
+
+def evaluate(vehicle_file=None, limit=None, step_deg=2.0, progress=None):
+    """Run the comparison; returns (rows, summary) with rows of per-vehicle results."""
+    from pmodes import drive
+    from pmodes.vehicle import load_cycle, read_vehicles_csv
+
+    if vehicle_file is None:
+        from importlib import resources
+
+        with resources.as_file(resources.files("pmodes").joinpath("data", "vehicles", "vehicles.csv")) as p:
+            vehicle_file = str(p)
+    vehicles = read_vehicles_csv(vehicle_file)
+    with open(vehicle_file, newline="", encoding="utf-8") as handle:
+        raw = {r["vehicle_id"]: r for r in csv.DictReader(handle)}
+    chosen = [v for v in vehicles if v.road_load_source == "epa_coastdown" and v.fuel == "gasoline"]
+    if limit is not None and 0 < limit < len(chosen):
+        idx = np.unique(np.linspace(0, len(chosen) - 1, limit).round().astype(int))
+        chosen = [chosen[i] for i in idx]
+    settings = drive.DriveSettings(decel_fuel_cutoff=True)
+    rows = []
+    for n, vehicle in enumerate(chosen, 1):
+        row = {"vehicle_id": vehicle.vehicle_id, "name": vehicle.name, "turbo": vehicle.is_turbocharged,
+               "transmission": vehicle.transmission_kind}
+        for cycle_name, column in CYCLES:
+            text = (raw.get(vehicle.vehicle_id, {}).get(column) or "").strip()
+            measured = float(text) if text else math.nan
+            if not math.isfinite(measured):
+                row[f"{cycle_name}_mpg_measured"] = None
+                continue
+            result = drive.simulate(load_cycle(cycle_name), vehicle, settings, step_deg=step_deg)
+            sim = result.totals["mpg"]
+            row[f"{cycle_name}_mpg_measured"] = measured
+            row[f"{cycle_name}_mpg_simulated"] = sim
+            row[f"{cycle_name}_error"] = sim / measured - 1.0
+            row[f"{cycle_name}_torque_limited_s"] = result.totals["torque_limited_s"]
+        rows.append(row)
+        if progress:
+            progress(n, len(chosen), row)
+    summary = {}
+    for cycle_name, _ in CYCLES:
+        errors = np.array([r[f"{cycle_name}_error"] for r in rows if f"{cycle_name}_error" in r])
+        if errors.size:
+            summary[cycle_name] = {
+                "n_vehicles": int(errors.size),
+                "median_abs_error": float(np.median(np.abs(errors))),
+                "p90_abs_error": float(np.percentile(np.abs(errors), 90)),
+                "mean_error": float(np.mean(errors)),
+            }
+    return rows, summary
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--vehicle-file", help="vehicle CSV (default: the bundled vehicles.csv)")
+    parser.add_argument("--limit", type=int, help="N vehicles evenly spread over the file")
+    parser.add_argument("--step-deg", type=float, default=2.0, help="engine crank-angle step [deg]")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+
+    def progress(n, total, row):
+        if not args.json:
+            cells = [f"{row['vehicle_id'][:34]:<34}", f"{row['name'][:40]:<40}"]
+            for c, _ in CYCLES:
+                if row.get(f"{c}_mpg_measured") is None:
+                    cells.append(f"{c}: -")
+                else:
+                    cells.append(f"{c}: {row[f'{c}_mpg_simulated']:6.1f} vs {row[f'{c}_mpg_measured']:6.1f} "
+                                 f"({100 * row[f'{c}_error']:+6.1f} %)")
+            print(f"{n:4d}/{total} " + "  ".join(cells), flush=True)
+
+    rows, summary = evaluate(args.vehicle_file, args.limit, args.step_deg, progress)
+    elapsed = time.perf_counter() - start
+    ok = all(s["median_abs_error"] <= MEDIAN_BOUND and s["p90_abs_error"] <= P90_BOUND for s in summary.values())
+    if args.json:
+        print(json.dumps({"summary": summary, "rows": rows, "elapsed_s": elapsed, "within_bounds": ok}))
+    else:
+        for c, s in summary.items():
+            print(f"{c}: {s['n_vehicles']} vehicles, median |error| {100 * s['median_abs_error']:.1f} %, "
+                  f"p90 |error| {100 * s['p90_abs_error']:.1f} %, mean error {100 * s['mean_error']:+.1f} %")
+        print(f"bounds (median <= {100 * MEDIAN_BOUND:.0f} %, p90 <= {100 * P90_BOUND:.0f} %): "
+              f"{'met' if ok else 'NOT met'}; {elapsed:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
