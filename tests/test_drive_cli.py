@@ -82,3 +82,20 @@ def test_cli_vehicle_row_missing_required_field_exits_2(tmp_path, capsys):
 def test_cli_unknown_cycle_exits_2(capsys):
     assert main(["drive", "--cycle", "no_such_cycle"]) == 2
     assert "no_such_cycle" in capsys.readouterr().err
+
+
+def test_cli_dyno_file_runs_engine_only(tmp_path, capsys):
+    path = tmp_path / "dyno.csv"
+    with open(path, "w", newline="") as handle:
+        w = csv.writer(handle)
+        w.writerow(["time_s", "rpm", "fuel_flow_g_per_s", "air_fuel_ratio"])
+        for t in range(31):
+            w.writerow([t, 1500 + 20 * t, 0.5 + 0.02 * t, 14.7])
+    series = tmp_path / "dyno_series.csv"
+    assert main(["drive", "--dyno-file", str(path), "--step-deg", "2", "--json", "--series-out", str(series)]) == 0
+    records = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert records[0]["cycle"] == "dyno" and records[0]["distance_km"] == 0.0
+    with open(series, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert abs(float(rows[10]["fuel_flow_g_per_s"]) - 0.7) < 1e-9
+    assert abs(float(rows[10]["air_fuel_ratio"]) - 14.7) < 1e-6

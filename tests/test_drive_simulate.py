@@ -109,8 +109,7 @@ def test_turbocharged_downsized_engine_boosts_and_meets_the_demand():
 def test_dyno_trace_run_reproduces_the_given_fuel_flow(nominal):
     s = nominal.series
     n = 120
-    trace = DynoTrace("dyno", np.arange(n + 1, dtype=float), np.append(s["rpm"][:n], s["rpm"][n - 1]),
-                      np.append(s["fuel_flow_g_per_s"][:n], s["fuel_flow_g_per_s"][n - 1]))
+    trace = DynoTrace("dyno", np.arange(n, dtype=float), s["rpm"][:n].copy(), s["fuel_flow_g_per_s"][:n].copy())
     result = drive.simulate(trace, nominal.vehicle, step_deg=STEP)
     assert np.allclose(result.series["fuel_flow_g_per_s"], s["fuel_flow_g_per_s"][:n], rtol=1e-9)
     # the inverted fuel map recovers the ECU's inlet pressure

@@ -8,7 +8,11 @@ of the absolute relative error per cycle; ``--json`` prints one JSON object inst
 
 Usage::
 
-    python tools/epa_fuel_economy_report.py [--vehicle-file FILE] [--limit N] [--json] [--step-deg 2]
+    python tools/epa_fuel_economy_report.py [--vehicle-file FILE] [--limit N] [--json] [--step-deg 5]
+
+Fuel is the ECU's open-loop command (maps calibrated at the ECU's own crank-angle step), so fuel economy does
+not depend on the step of the per-second engine cycles; the report runs them coarse (5 deg, 2 elements) to be
+fast. The ECU calibration of each distinct engine dominates the run time.
 
 ``--limit N`` takes N vehicles evenly spread over the file (every k-th row), not the first N.
 """
@@ -29,7 +33,7 @@ MEDIAN_BOUND = 0.10
 P90_BOUND = 0.20
 
 
-def evaluate(vehicle_file=None, limit=None, step_deg=2.0, progress=None):
+def evaluate(vehicle_file=None, limit=None, step_deg=5.0, progress=None, n_slices=2):
     """Run the comparison; returns (rows, summary) with rows of per-vehicle results."""
     from pmodes import drive
     from pmodes.vehicle import load_cycle, read_vehicles_csv
@@ -57,7 +61,7 @@ def evaluate(vehicle_file=None, limit=None, step_deg=2.0, progress=None):
             if not math.isfinite(measured):
                 row[f"{cycle_name}_mpg_measured"] = None
                 continue
-            result = drive.simulate(load_cycle(cycle_name), vehicle, settings, step_deg=step_deg)
+            result = drive.simulate(load_cycle(cycle_name), vehicle, settings, step_deg=step_deg, n_slices=n_slices)
             sim = result.totals["mpg"]
             row[f"{cycle_name}_mpg_measured"] = measured
             row[f"{cycle_name}_mpg_simulated"] = sim
@@ -83,7 +87,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vehicle-file", help="vehicle CSV (default: the bundled vehicles.csv)")
     parser.add_argument("--limit", type=int, help="N vehicles evenly spread over the file")
-    parser.add_argument("--step-deg", type=float, default=2.0, help="engine crank-angle step [deg]")
+    parser.add_argument("--step-deg", type=float, default=5.0, help="engine crank-angle step of the per-second "
+                        "cycles [deg] (fuel economy does not depend on it: fuel is the ECU's command)")
+    parser.add_argument("--n-slices", type=int, default=2, help="burned-gas elements of the per-second cycles")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     start = time.perf_counter()
@@ -99,7 +105,7 @@ def main(argv=None) -> int:
                                  f"({100 * row[f'{c}_error']:+6.1f} %)")
             print(f"{n:4d}/{total} " + "  ".join(cells), flush=True)
 
-    rows, summary = evaluate(args.vehicle_file, args.limit, args.step_deg, progress)
+    rows, summary = evaluate(args.vehicle_file, args.limit, args.step_deg, progress, args.n_slices)
     elapsed = time.perf_counter() - start
     ok = all(s["median_abs_error"] <= MEDIAN_BOUND and s["p90_abs_error"] <= P90_BOUND for s in summary.values())
     if args.json:

@@ -226,13 +226,16 @@ def _lag(target, initial, tau_s):
 
 
 def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | None = None, *,
-             fuel: Fuel = ISO_OCTANE, step_deg: float = 1.0, state_passes: int = 1) -> DriveResult:
+             fuel: Fuel = ISO_OCTANE, step_deg: float = 1.0, n_slices: int = 8,
+             state_passes: int = 1) -> DriveResult:
     """Simulate a drive cycle (or an engine dyno trace) second by second.
 
     Parameters
     ----------
     cycle : DriveCycle or DynoTrace
-        Speed trace (vehicle run) or dyno trace (engine-only run: rpm and fuel flow given).
+        Speed trace (vehicle run: D + 1 samples give D one-second points) or dyno trace (engine-only run, one
+        point per sample: rpm and fuel flow given; the air from ``air_fuel_ratio`` when given, the inlet
+        pressure from ``inlet_pressure_pa`` when given, else from inverting the ECU's nominal fuel map).
     vehicle : Vehicle, optional
         Default :func:`default_vehicle`.
     settings : DriveSettings, optional
@@ -241,6 +244,8 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         Fuel of the engine (iso-octane for gasoline).
     step_deg : float
         Crank-angle step of the engine core [deg].
+    n_slices : int
+        Burned-gas elements of the engine core (NO resolution).
     state_passes : int
         1: residual temperature from the nominal map's exhaust temperature; 2: rerun with the simulated one.
 
@@ -263,7 +268,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     driveline = None
 
     if isinstance(cycle, DynoTrace):
-        n = len(cycle) - 1 if len(cycle) > 1 else 1
+        n = len(cycle)  # every dyno sample is one operating point
         time_s = np.asarray(cycle.time_s[:n], dtype=float)
         rpm = np.asarray(cycle.engine_speed_rpm[:n], dtype=float)
         fuel_flow_cmd = np.asarray(cycle.fuel_flow_g_per_s[:n], dtype=float)
@@ -356,7 +361,8 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
                                residual_fraction=residual, inlet_pressure_pa=p_in, inlet_temperature_k=t_in,
                                spark_advance_deg_btdc=spark, compression_ratio=compression_ratio,
                                wall_temperature_k=t_wall, residual_temperature_k=t_residual,
-                               ambient_pressure_pa=p_amb, engine=engine, fuel=fuel, step_deg=step_deg)
+                               ambient_pressure_pa=p_amb, engine=engine, fuel=fuel, step_deg=step_deg,
+                               n_slices=n_slices)
 
     out = run(t_res)
     if state_passes == 2:
