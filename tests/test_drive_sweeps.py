@@ -39,3 +39,17 @@ def test_swept_parameter_changes_at_least_three_of_five_targets(commute_piece, n
         if abs(np.mean(b) / np.mean(a) - 1.0) > 1e-3:
             changed.append(target)
     assert len(changed) >= 3, (name, changed)
+
+
+@pytest.mark.slow
+def test_all_paper_commutes_keep_every_target_strictly_positive_at_the_sweep_corners():
+    from pmodes.vehicle import COMMUTE_NAMES
+
+    corners = [drive.DriveSettings(),
+               drive.DriveSettings(**{k: v[0] for k, v in SWEEPS.items()}),
+               drive.DriveSettings(**{k: v[1] for k, v in SWEEPS.items()})]
+    for settings in corners:
+        for name in COMMUTE_NAMES:
+            result = drive.simulate(load_cycle(name), drive.default_vehicle(), settings, step_deg=2.0)
+            for target in drive.ML_TARGET_COLUMNS:
+                assert np.all(result.series[target] > 0.0), (name, settings, target)

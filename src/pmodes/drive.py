@@ -27,6 +27,19 @@ Columns
     fuelled second (brake torque is negative in coasting and idle seconds and cannot feed a MAPE).
     ``brake_torque_nm`` is the shaft torque, ``torque_demand_nm`` what the driveline asked for.
 
+Vehicle defaults of the drive model (:func:`drive_vehicle`)
+    Where a vehicle row does not give them (``Vehicle.derived_fields``), the vehicle module fills the
+    driveline efficiency with FASTSim's conservative constants (automatic 0.92, CVT 0.88, manual 0.94) and the
+    accessory load with FASTSim's 700 W. For MY2015-2022 cars on the dynamometer tests the drive model uses
+    instead :data:`DRIVELINE_EFFICIENCY_CURRENT` (manual 0.96, automated manual / DCT 0.95, automatic 0.95:
+    6-10 speed planetary gearboxes with early converter lock-up; CVT 0.91: belt and pump losses; gearbox and
+    final drive together) and :data:`ACCESSORY_POWER_TEST_W` = 400 W (alternator load with A/C and lights
+    off: engine management, ignition, injectors, fuel pump, at ~65 % alternator efficiency; coolant and oil
+    pumps are part of the engine friction). These are per transmission class, the same for every vehicle,
+    and values a row gives (``trans_eff``, ``aux_load_kw``) are kept. They were set after the first EPA
+    comparison showed a bias by transmission class (see the EPA report); they belong in
+    ``pmodes.vehicle`` and are applied here only because that module is owned elsewhere.
+
 Fuel economy
     The engine burns iso-octane (LHV 44.3 MJ/kg). The EPA test fuel is Tier 2 certification gasoline;
     volumes are gasoline litres at the same fuel energy: V = m_iso LHV_iso / LHV_gasoline / rho_gasoline with
@@ -37,7 +50,7 @@ Fuel economy
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -59,6 +72,7 @@ __all__ = [
     "DriveResult",
     "simulate",
     "default_vehicle",
+    "drive_vehicle",
     "DEFAULT_VEHICLE_ID",
     "ML_INPUT_COLUMNS",
     "ML_TARGET_COLUMNS",
@@ -101,6 +115,8 @@ SERIES_COLUMNS = DRIVE_COLUMNS + ML_INPUT_COLUMNS + ML_TARGET_COLUMNS + ENGINE_O
 #: Default paper-protocol vehicle: 2022 Honda Civic 5-door, 2.0 L naturally aspirated I4, 6-speed manual
 #: (EPA test car list row; a C-segment car of 1,474 kg test weight with hot-UDDS and HWFET measurements).
 DEFAULT_VEHICLE_ID = "epa22_EN4T1M_c1_7a9e45"
+DRIVELINE_EFFICIENCY_CURRENT = {"manual": 0.96, "automated_manual": 0.95, "automatic": 0.95, "cvt": 0.91}
+ACCESSORY_POWER_TEST_W = 400.0
 WALL_TAU_S = 30.0
 RESIDUAL_TAU_S = 1.0
 GASOLINE_DENSITY_KG_PER_L = 0.745
@@ -204,6 +220,20 @@ def default_vehicle() -> Vehicle:
     return load_vehicle(DEFAULT_VEHICLE_ID)
 
 
+def drive_vehicle(vehicle: Vehicle) -> Vehicle:
+    """The vehicle with the drive model's defaults for derived driveline efficiency and accessory load."""
+    changes = {}
+    if "driveline_efficiency" in vehicle.derived_fields:
+        if vehicle.transmission_kind == "automatic" and vehicle.launch_device == "clutch":
+            style = "automated_manual"
+        else:
+            style = vehicle.transmission_kind
+        changes["driveline_efficiency"] = DRIVELINE_EFFICIENCY_CURRENT.get(style, vehicle.driveline_efficiency)
+    if "accessory_power_w" in vehicle.derived_fields:
+        changes["accessory_power_w"] = ACCESSORY_POWER_TEST_W
+    return replace(vehicle, **changes) if changes else vehicle
+
+
 def _engine_and_maps(vehicle: Vehicle, fuel: Fuel):
     if vehicle.fuel != "gasoline":
         raise ValueError(f"vehicle {vehicle.vehicle_id!r}: field 'fuel' = {vehicle.fuel!r}: only gasoline (SI) "
@@ -255,7 +285,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         ``series``: one entry per one-second interval (:data:`SERIES_COLUMNS`); ``totals``: distance_km,
         fuel_kg, fuel_l_per_100km, mpg, co2/no/co/hc g per km and more. Deterministic.
     """
-    vehicle = default_vehicle() if vehicle is None else vehicle
+    vehicle = drive_vehicle(default_vehicle() if vehicle is None else vehicle)
     settings = DriveSettings() if settings is None else settings
     if not isinstance(settings, DriveSettings):
         raise TypeError(f"settings must be a DriveSettings, got {type(settings).__name__}")

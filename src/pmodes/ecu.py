@@ -38,8 +38,9 @@ EGR
     zero at closed throttle and at full load), the dethrottling dilution that modern variable-valve-timing
     engines run at part load. The residual fraction at the engine is the swept internal EGR plus this map,
     so the swept value shifts the whole residual level. The ECU holds the total below the combustion-stability
-    limit :data:`MAX_TOTAL_DILUTION` = 0.30 by reducing its own share (never the swept internal EGR): above
-    ~0.35 the flame is too cold to form NO at all (NO must stay positive for the study's MAPE).
+    limit :data:`MAX_TOTAL_DILUTION` = 0.25 by reducing its own share (never the swept internal EGR): above
+    ~0.3 the flame is too cold to form NO (NO must stay well above zero for the study's MAPE; the nominal
+    schedule, 0.05 + 0.20 at half load, just reaches the limit).
 Friction
     Brake torque = gross indicated torque - pumping - friction, with the friction of
     :func:`friction_mep_pa`: Barnes-Moss (Heywood 1988 eq. 13.15, the engine core's FMEP) times
@@ -103,7 +104,7 @@ FULL_LOAD_PHI = 1.10
 MBT_CA50_DEG_ATDC = 8.0
 EXTERNAL_EGR_MAX = 0.20
 FRICTION_FACTOR = 0.55
-MAX_TOTAL_DILUTION = 0.30
+MAX_TOTAL_DILUTION = 0.25
 BOOST_ONSET_RPM = 1000.0
 BOOST_FULL_RPM = 1800.0
 MAX_BOOST_PRESSURE_RATIO = 2.6
