@@ -3,7 +3,9 @@
 For every vehicle of the vehicle file whose road load comes from EPA coast-down coefficients, simulate the
 hot UDDS (compared with ``derived_hot_udds_mpg_from_bags23``) and the HWFET (compared with
 ``epa_raw_hwfet_mpg``), warm engine, iso-octane converted to gasoline litres (pmodes.drive docstring), with
-deceleration fuel cut-off on (the test vehicles have it). Prints a table and the median and 90th percentile
+deceleration fuel cut-off on (the test vehicles have it) and the ``economy`` shift schedule (the default drive
+mode of a production transmission control unit shifts up early, lugging to ~1,100-1,200 rpm; the ``normal``
+preset keeps 8-10 speed automatics two gears below top on the HWFET). Prints a table and the median and 90th percentile
 of the absolute relative error per cycle; ``--json`` prints one JSON object instead.
 
 Usage::
@@ -33,7 +35,7 @@ MEDIAN_BOUND = 0.10
 P90_BOUND = 0.20
 
 
-def evaluate(vehicle_file=None, limit=None, step_deg=5.0, progress=None, n_slices=2):
+def evaluate(vehicle_file=None, limit=None, step_deg=5.0, progress=None, n_slices=2, shift_mode="economy"):
     """Run the comparison; returns (rows, summary) with rows of per-vehicle results."""
     from pmodes import drive
     from pmodes.vehicle import load_cycle, read_vehicles_csv
@@ -50,7 +52,7 @@ def evaluate(vehicle_file=None, limit=None, step_deg=5.0, progress=None, n_slice
     if limit is not None and 0 < limit < len(chosen):
         idx = np.unique(np.linspace(0, len(chosen) - 1, limit).round().astype(int))
         chosen = [chosen[i] for i in idx]
-    settings = drive.DriveSettings(decel_fuel_cutoff=True)
+    settings = drive.DriveSettings(decel_fuel_cutoff=True, shift_mode=shift_mode)
     rows = []
     for n, vehicle in enumerate(chosen, 1):
         row = {"vehicle_id": vehicle.vehicle_id, "name": vehicle.name, "turbo": vehicle.is_turbocharged,
@@ -90,6 +92,7 @@ def main(argv=None) -> int:
     parser.add_argument("--step-deg", type=float, default=5.0, help="engine crank-angle step of the per-second "
                         "cycles [deg] (fuel economy does not depend on it: fuel is the ECU's command)")
     parser.add_argument("--n-slices", type=int, default=2, help="burned-gas elements of the per-second cycles")
+    parser.add_argument("--shift-mode", default="economy", help="shift schedule (economy, normal, sport)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     start = time.perf_counter()
@@ -105,7 +108,8 @@ def main(argv=None) -> int:
                                  f"({100 * row[f'{c}_error']:+6.1f} %)")
             print(f"{n:4d}/{total} " + "  ".join(cells), flush=True)
 
-    rows, summary = evaluate(args.vehicle_file, args.limit, args.step_deg, progress, args.n_slices)
+    rows, summary = evaluate(args.vehicle_file, args.limit, args.step_deg, progress, args.n_slices,
+                             args.shift_mode)
     elapsed = time.perf_counter() - start
     ok = all(s["median_abs_error"] <= MEDIAN_BOUND and s["p90_abs_error"] <= P90_BOUND for s in summary.values())
     if args.json:
