@@ -8,9 +8,10 @@ Pipeline of :func:`simulate` (DESIGN §3.2-3.3)
        (:func:`pmodes.ecu.calibrate`, cached in memory and on disk).
     3. Driveline (:func:`pmodes.vehicle.run_driveline`): gear, engine speed and brake-torque demand per
        second, accessory load and driveline efficiency included, with the ECU's full-load curve.
-    4. ECU per second: demand -> load -> inlet pressure (throttle / boost), trapped air (speed-density at
-       the *actual* ambient state), fuel (from the ECU's *nominal* air estimate and the AFR target), base
-       spark + ``spark_offset_deg``, EGR. At zero or negative demand the throttle closes to the minimum
+    4. ECU per second: demand -> load -> inlet pressure (throttle / boost) from the *nominal* torque map,
+       trapped air (speed-density at the *actual* state), fuel (from the ECU's air estimate: measured manifold
+       pressure and temperature, its own valve timing, but nominal humidity; AFR target, no lambda feedback),
+       base spark + ``spark_offset_deg``, EGR. At zero or negative demand the throttle closes to the minimum
        inlet pressure and the engine stays fuelled (paper protocol), unless ``decel_fuel_cutoff``.
     5. Transient state carried from second to second by first-order lags (time step 1 s):
        wall temperature T_w -> T_w,ss = 390 K + 45 K u + 25 K N/N_rated with tau = :data:`WALL_TAU_S`
@@ -50,6 +51,7 @@ Fuel economy
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -126,8 +128,8 @@ KM_PER_MILE = 1.609344
 
 
 def _check_range(name, value, lower, upper):
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            and lower <= value <= upper):
+    if not (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+            and math.isfinite(value) and lower <= value <= upper):
         raise ValueError(f"DriveSettings.{name} = {value!r} is not allowed: expected a number in [{lower}, {upper}]")
 
 
@@ -366,12 +368,10 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     omega = float(ecu.specific_humidity_kg_per_kg(settings.ambient_temperature_k, settings.relative_humidity, p_amb))
     air_cyc = ecu.trapped_air_mass_kg(engine, p_in, t_in, x_v, residual)
     if fuel_flow_cmd is None:
-        t_in_nom = ecu.charge_temperature_k(nom.ambient_temperature_k, p_in, nom.ambient_pressure_pa, turbo)
         x_v_nom = float(ecu.water_mole_fraction(nom.ambient_temperature_k, nom.relative_humidity,
                                                 nom.ambient_pressure_pa))
-        # the ECU's air model assumes its own EGR schedule on top of the nominal internal EGR
-        air_ecu = ecu.trapped_air_mass_kg(engine, p_in, t_in_nom, x_v_nom,
-                                          nom.internal_egr_fraction + ecu.external_egr(load))
+        # the ECU's air model: measured MAP and MAT, the residual it commands, the nominal humidity
+        air_ecu = ecu.trapped_air_mass_kg(engine, p_in, t_in, x_v_nom, residual)
         phi_target = maps.lookup("phi", rpm, load)
         fuel_cyc = np.where(cutoff, 0.0, phi_target * air_ecu / afr_s)
     elif isinstance(cycle, DynoTrace) and cycle.air_fuel_ratio is not None:

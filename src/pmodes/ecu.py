@@ -22,8 +22,11 @@ Air (speed-density)
     Trapped dry air per cylinder and cycle m_a = eta_v (1 - x_v) p_in M_air / (R T_in) V_d (1 - x_r) /
     (1 - x_r,nom), with eta_v = :data:`VOLUMETRIC_EFFICIENCY` (``air_mass_for_inlet_pressure`` of the engine
     core), water mole fraction x_v = RH p_sat(T_amb) / p_amb (Magnus, physics.md §2) and residual x_r: more
-    internal EGR displaces fresh charge. The ECU computes the same formula with the nominal T_in, RH and x_r
-    (it measures p_in and N only), so off-nominal temperature, humidity or residual change the actual AFR.
+    internal EGR displaces fresh charge. The ECU computes the same formula with the measured manifold
+    pressure and temperature (MAP and MAT sensors) and its own valve timing (it commands the internal EGR),
+    but with the nominal humidity (no humidity sensor), so off-nominal humidity shifts the actual AFR; no
+    lambda feedback corrects it (open loop). Torque is not re-targeted either: the throttle follows the
+    nominal torque map, so spark offset, compression ratio, charge density and dilution change the torque.
 Fuel
     m_f = m_a,ECU / AFR_target, AFR_target = AFR_s / phi_target: stoichiometric up to u =
     :data:`ENRICHMENT_START_LOAD`, then enriched linearly to phi = :data:`FULL_LOAD_PHI` at u = 1
