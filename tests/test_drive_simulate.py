@@ -132,3 +132,27 @@ def test_ecu_disk_cache_round_trips(tmp_path, monkeypatch):
     assert len(files) == 1
     again = ecu.calibrate.__wrapped__(engine)
     assert np.array_equal(maps.brake_torque_nm, again.brake_torque_nm)
+
+
+def test_second_state_pass_carries_the_simulated_exhaust_temperature_into_the_residual(nominal):
+    two = drive.simulate(short_cycle(), drive.default_vehicle(), drive.DriveSettings(), step_deg=STEP, state_passes=2)
+    t_exh = nominal.series["exhaust_temperature_k"]
+    # lag of the first pass's exhaust temperature (tau = RESIDUAL_TAU_S), clipped to the core's range
+    a = 1.0 - np.exp(-1.0 / drive.RESIDUAL_TAU_S)
+    expected = np.empty_like(t_exh)
+    x = t_exh[0]
+    for i, target in enumerate(t_exh):
+        expected[i] = x
+        x += a * (target - x)
+    assert np.allclose(two.series["residual_temperature_k"], np.clip(expected, 400.0, 1500.0))
+    assert not np.array_equal(two.series["residual_temperature_k"], nominal.series["residual_temperature_k"])
+    assert np.array_equal(two.series["fuel_flow_g_per_s"], nominal.series["fuel_flow_g_per_s"])
+
+
+def test_wall_temperature_lags_the_load_with_the_documented_time_constant(nominal):
+    s = nominal.series
+    t_w = s["wall_temperature_k"]
+    assert t_w[0] == pytest.approx(nominal.maps.engine.wall_temperature_k)
+    a = 1.0 - np.exp(-1.0 / drive.WALL_TAU_S)
+    target = 390.0 + 45.0 * s["load_fraction"] + 25.0 * s["rpm"] / nominal.maps.engine.rated_speed_rpm
+    assert np.allclose(t_w[1:], t_w[:-1] + a * (target[:-1] - t_w[:-1]))
