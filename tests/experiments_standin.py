@@ -51,7 +51,7 @@ def ml_standin(case, options):
         "exhaust_pressure_pa": 101325.0 + 8e3 * load + 2.0 * rpm,
         "no_ppm": 100.0 + 800.0 * load * np.exp(-5.0 * case.internal_egr_fraction) * (1.0 + 0.02 * case.spark_offset_deg),
         "co_ppm": 500.0 + 300.0 * np.clip(load - 1.0, 0.0, None) ** 2 + 50.0 * case.relative_humidity,
-        "brake_torque_nm": 5.0 + 60.0 * load,
+        "torque_nm": 5.0 + 60.0 * load,
     }
     inputs, targets = _columns()
     out = {k: v for k, v in base.items() if k not in known}

@@ -28,7 +28,7 @@ from experiments.tracking import TrackingUnavailableError  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["dataset.limit=2", "simulator.duration_s=30", "simulator.executor=serial", "simulator.quiet=true",
         "simulator.simulate_fn=experiments_standin:ml_standin"]
-TARGETS = ["exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "brake_torque_nm"]
+TARGETS = ["exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm"]
 
 
 @pytest.fixture(scope="module")

@@ -22,4 +22,4 @@ targets:
   - exhaust_pressure_pa
   - no_ppm
   - co_ppm
-  - brake_torque_nm          # positive on every point: the protocol keeps the engine fuelled
+  - torque_nm                # gross indicated torque: positive whenever fuelled (every second in the protocol)

@@ -161,6 +161,11 @@ class DriveSettings:
         Head wind [m/s], in [-40, 40].
     decel_fuel_cutoff : bool
         Cut fuel while coasting above idle (off in the paper protocol: every second fuelled).
+    fuel_flow_scale, rpm_scale : float
+        Dataset transforms outside the calibration (the paper's test-data-2: fuel flow x1.2, rpm x0.83), in
+        [0.5, 2]. After the driveline and throttle are set, the engine speed is multiplied by ``rpm_scale``
+        and the injected fuel per cycle by ``fuel_flow_scale / rpm_scale``, so the fuel flow in g/s is
+        ``fuel_flow_scale`` times that of the untransformed case while the air per cycle is unchanged.
     """
 
     spark_offset_deg: float = 0.0
@@ -174,6 +179,8 @@ class DriveSettings:
     road_grade_fraction: float = 0.0
     wind_speed_mps: float = 0.0
     decel_fuel_cutoff: bool = False
+    fuel_flow_scale: float = 1.0
+    rpm_scale: float = 1.0
 
     def __post_init__(self):
         _check_range("spark_offset_deg", self.spark_offset_deg, -20.0, 20.0)
@@ -189,6 +196,8 @@ class DriveSettings:
                              f"{SHIFT_MODES}")
         _check_range("road_grade_fraction", self.road_grade_fraction, -0.3, 0.3)
         _check_range("wind_speed_mps", self.wind_speed_mps, -40.0, 40.0)
+        _check_range("fuel_flow_scale", self.fuel_flow_scale, 0.5, 2.0)
+        _check_range("rpm_scale", self.rpm_scale, 0.5, 2.0)
         if not isinstance(self.decel_fuel_cutoff, bool):
             raise ValueError(f"DriveSettings.decel_fuel_cutoff = {self.decel_fuel_cutoff!r} is not allowed: "
                              "expected True or False")
@@ -258,7 +267,7 @@ def _lag(target, initial, tau_s):
 
 
 def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | None = None, *,
-             fuel: Fuel = ISO_OCTANE, step_deg: float = 1.0, n_slices: int = 8,
+             fuel: Fuel = ISO_OCTANE, step_deg: float = 1.0, n_slices: int = 4,
              state_passes: int = 1) -> DriveResult:
     """Simulate a drive cycle (or an engine dyno trace) second by second.
 
@@ -358,6 +367,8 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         load = maps.load_for_inlet_pressure(rpm, p_in)
         fuel_flow_cmd = None
 
+    rpm = rpm * settings.rpm_scale  # dataset transform (test-data-2); 1 in the paper protocol
+
     # ---- ECU actuators and the actual charge
     nom = ecu.NOMINAL
     turbo = maps.turbocharged
@@ -377,6 +388,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     elif isinstance(cycle, DynoTrace) and cycle.air_fuel_ratio is not None:
         afr = np.asarray(cycle.air_fuel_ratio[:n], dtype=float)
         air_cyc = np.where(fuel_cyc > 0.0, fuel_cyc * afr, air_cyc)
+    fuel_cyc = fuel_cyc * (settings.fuel_flow_scale / settings.rpm_scale)  # fuel flow in g/s x fuel_flow_scale
     spark = np.clip(maps.lookup("spark_advance_deg_btdc", rpm, load) + settings.spark_offset_deg, -30.0, 70.0)
     compression_ratio = engine.compression_ratio if settings.compression_ratio is None else settings.compression_ratio
 
@@ -388,7 +400,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
 
     def run(t_residual):
         return engine_simulate(rpm, air_cyc, fuel_cyc, specific_humidity_kg_per_kg=omega,
-                               residual_fraction=residual, inlet_pressure_pa=p_in, inlet_temperature_k=t_in,
+                               internal_egr_fraction=residual, inlet_pressure_pa=p_in, inlet_temperature_k=t_in,
                                spark_advance_deg_btdc=spark, compression_ratio=compression_ratio,
                                wall_temperature_k=t_wall, residual_temperature_k=t_residual,
                                ambient_pressure_pa=p_amb, engine=engine, fuel=fuel, step_deg=step_deg,
@@ -440,19 +452,6 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     }
     for name in ENGINE_OUTPUT_COLUMNS:
         series[name] = out[name]
-    # drive-model friction (pmodes.ecu module docstring): correct the core's brake outputs
-    correction = ecu.friction_correction_nm(engine, rpm)
-    v_total = engine.displacement_per_cylinder_m3 * engine.n_cylinders
-    series["brake_torque_nm"] = out["brake_torque_nm"] + correction
-    series["fmep_bar"] = ecu.friction_mep_pa(rpm) * 1e-5
-    series["bmep_bar"] = series["brake_torque_nm"] * 4.0 * math.pi / v_total * 1e-5
-    power_kw = series["brake_torque_nm"] * rpm * math.pi / 30.0 * 1e-3
-    series["brake_power_kw"] = power_kw
-    firing = fuel_flow > 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        series["bsfc_g_per_kwh"] = np.where(firing & (power_kw > 0.0), fuel_flow * 3600.0 / power_kw, np.nan)
-        series["brake_efficiency"] = np.where(firing, power_kw * 1e3 / (fuel_flow * 1e-3 * fuel.lhv_J_per_kg),
-                                              np.nan)
     totals = _totals(series, cycle, driveline, fuel)
     return DriveResult(series=series, totals=totals, settings=settings, vehicle=vehicle,
                        cycle_name=getattr(cycle, "name", ""), maps=maps, driveline=driveline, cycle=cycle)

@@ -52,7 +52,7 @@ Friction
     from the cycle (PMEP) and the accessory load on the vehicle side, and current low-friction engines
     (roller followers, low-viscosity oil, low-tension rings) are well below it. The factor is one global
     technology choice for every engine, not a per-vehicle fit; the engine core's own brake outputs are
-    corrected by the difference (see :func:`friction_correction_nm`).
+    scaled in the engine core itself (``EngineGeometry.friction_factor``, set by :func:`engine_for`).
 Torque inversion
     For a demand T at speed N the ECU interpolates the nominal brake-torque rows linearly in N and inverts
     them along u (rows are monotone in u); demands below the row minimum give u = 0 (closed throttle,
@@ -185,12 +185,6 @@ def friction_mep_pa(rpm):
     return FRICTION_FACTOR * barnes_moss_fmep_pa(rpm)
 
 
-def friction_correction_nm(engine: EngineGeometry, rpm):
-    """Torque to add to the engine core's brake torque for the drive model's friction [N m]."""
-    v_total = engine.displacement_per_cylinder_m3 * engine.n_cylinders
-    return (barnes_moss_fmep_pa(rpm) - friction_mep_pa(rpm)) * v_total / (4.0 * math.pi)
-
-
 def target_phi(load):
     """Equivalence-ratio target vs normalised load u (stoichiometric, enrichment near full load)."""
     u = np.asarray(load, dtype=float)
@@ -312,7 +306,7 @@ def engine_for(displacement_l: float, n_cylinders: int, turbocharged: bool) -> E
 
     from pmodes.engine import SI_2L_4CYL_PFI
 
-    engine = SI_2L_4CYL_PFI.scaled(float(displacement_l), int(n_cylinders))
+    engine = replace(SI_2L_4CYL_PFI.scaled(float(displacement_l), int(n_cylinders)), friction_factor=FRICTION_FACTOR)
     if turbocharged:
         return replace(engine, compression_ratio=TURBO_COMPRESSION_RATIO, name=engine.name + "-turbo")
     return replace(engine, compression_ratio=NA_COMPRESSION_RATIO)
@@ -329,7 +323,7 @@ def _nominal_inputs(engine, fuel, rpm, p_in, load, turbocharged):
     fuel_mass = phi * air / fuel.stoichiometric_afr()
     omega = specific_humidity_kg_per_kg(nom.ambient_temperature_k, nom.relative_humidity, nom.ambient_pressure_pa)
     return dict(rpm=rpm, air_mass_kg=air, fuel_mass_kg=fuel_mass, specific_humidity_kg_per_kg=omega,
-                residual_fraction=residual, inlet_pressure_pa=p_in, inlet_temperature_k=t_in,
+                internal_egr_fraction=residual, inlet_pressure_pa=p_in, inlet_temperature_k=t_in,
                 compression_ratio=engine.compression_ratio, wall_temperature_k=engine.wall_temperature_k,
                 ambient_pressure_pa=nom.ambient_pressure_pa), phi, egr
 
@@ -434,7 +428,7 @@ def calibrate(engine: EngineGeometry, fuel: Fuel = ISO_OCTANE, turbocharged: boo
     p_in2 = MIN_INLET_PRESSURE_PA + load2 * (p_max2 - MIN_INLET_PRESSURE_PA)
     out, spark, phi, egr = _mbt_run(engine, fuel, rpm2.ravel(), p_in2.ravel(), load2.ravel(), turbocharged, step_deg)
     shape = rpm2.shape
-    brake = (out["brake_torque_nm"] + friction_correction_nm(engine, rpm2.ravel())).reshape(shape)
+    brake = out["brake_torque_nm"].reshape(shape)
     # the inversion needs rows strictly increasing in load (they are physically; guard against noise)
     brake = np.maximum.accumulate(brake + 1e-9 * np.arange(LOAD_GRID.size)[None, :], axis=1)
     maps = EcuMaps(
@@ -459,7 +453,7 @@ def _size_boost(engine, fuel, target_power_kw, step_deg) -> float:
     pr = np.array([1.0, 2.0])
     p_in = pr * NOMINAL.ambient_pressure_pa
     out, *_ = _mbt_run(engine, fuel, rpm, p_in, np.ones(2), True, step_deg, iterations=2)
-    power = out["brake_power_kw"] + friction_correction_nm(engine, rpm) * rpm * math.pi / 30.0 * 1e-3
+    power = out["brake_power_kw"]
     slope = (power[1] - power[0]) / (pr[1] - pr[0])
     if not slope > 0.0:
         return MAX_BOOST_PRESSURE_RATIO

@@ -86,6 +86,7 @@ def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_
         "step_deg": float(step_deg),
         "n_slices": float(int(n_slices)),
         "chemistry_substeps": float(int(chemistry_substeps)),
+        "friction_factor": engine.friction_factor,
     }
     return np.array([values[name] for name in cycle.PARAM_FIELDS], dtype=np.float64)
 

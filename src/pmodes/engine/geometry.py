@@ -19,7 +19,9 @@ class EngineGeometry:
     """Geometry, valve events and wall state of one engine (all cylinders identical).
 
     Attributes carry their units in their names. ``crevice_volume_fraction`` is the crevice volume as a
-    fraction of the clearance volume (Heywood ch. 11: 1-2 %).
+    fraction of the clearance volume (Heywood ch. 11: 1-2 %). ``friction_factor`` scales the Barnes-Moss
+    friction mep (Heywood eq. 13.15), which is the total friction of 1980s engines at wide-open throttle; the
+    drive model's current-technology engines use 0.55 (:data:`pmodes.ecu.FRICTION_FACTOR`).
     """
 
     name: str
@@ -36,9 +38,10 @@ class EngineGeometry:
     head_area_factor: float = 1.2
     crevice_volume_fraction: float = 0.015
     rated_speed_rpm: float = 6000.0
+    friction_factor: float = 1.0
 
     def __post_init__(self):
-        for field_name in ("bore_m", "stroke_m", "connecting_rod_m", "wall_temperature_k"):
+        for field_name in ("bore_m", "stroke_m", "connecting_rod_m", "wall_temperature_k", "friction_factor"):
             value = getattr(self, field_name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"EngineGeometry.{field_name} must be a positive finite number, got {value!r}")
