@@ -99,6 +99,9 @@ ML_INPUT_COLUMNS = (
 ML_TARGET_COLUMNS = ("exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm")
 
 #: Engine-core outputs copied into the series (besides the ML targets).
+#: Series columns defined only where the brake power is positive (NaN at idle and on the overrun).
+UNDEFINED_AT_ZERO_POWER_COLUMNS = ("bsfc_g_per_kwh", "brake_efficiency")
+
 ENGINE_OUTPUT_COLUMNS = (
     "brake_torque_nm", "brake_power_kw", "bsfc_g_per_kwh", "brake_efficiency", "gross_indicated_efficiency",
     "imep_gross_bar", "imep_net_bar", "pmep_bar", "fmep_bar", "bmep_bar", "equivalence_ratio",

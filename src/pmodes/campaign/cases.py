@@ -161,7 +161,10 @@ def simulate_case(case, options: CaseOptions | None = None) -> dict[str, np.ndar
 
         vehicle = load_vehicle(options.vehicle_id)
     result = drive.simulate(cycle, vehicle, _drive_settings(drive, case))
-    return {str(k): np.asarray(v) for k, v in result.series.items()}
+    # BSFC and brake efficiency are undefined where the brake power is not positive (idle, overrun); the store
+    # keeps only finite columns, and both follow from the stored fuel flow and brake power.
+    undefined = drive.UNDEFINED_AT_ZERO_POWER_COLUMNS
+    return {str(k): np.asarray(v) for k, v in result.series.items() if k not in undefined}
 
 
 def check_columns(columns) -> dict[str, str]:
