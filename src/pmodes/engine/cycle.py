@@ -80,10 +80,10 @@ CHEMISTRY_FREEZE_K = 1600.0
 # CO kinetics stop below CO_FREEZE_K: engine-out CO freezes at 1700-1800 K (physics.md §10; the radicals stay
 # super-equilibrium below, which the equilibrium-radical rate model cannot represent).
 CO_FREEZE_K = 1800.0
-# NO chemistry runs down to this element temperature: its rates are ~1e-4 of those at 2500 K there, which
-# matters only for heavily diluted charges whose flame never reaches 1800 K (NO then stays small but
-# positive, as the surrogate's MAPE needs).
-KINETICS_FREEZE_K = 1500.0
+# NO chemistry stops below this element temperature (its rates fall by > 1e4 below 2000 K). An element born
+# below it (a heavily diluted charge whose flame never reaches 1800 K) still reacts during its birth step,
+# so its NO is small but positive, as the surrogate's MAPE needs.
+KINETICS_FREEZE_K = 1800.0
 # Residual / EGR gas: the products of the fresh charge equilibrated at this temperature and 1 bar,
 # which is complete combustion for lean mixtures and the water-gas-shift mix for rich ones.
 RESIDUAL_EQUILIBRIUM_K = 1500.0
@@ -523,6 +523,7 @@ def simulate_point(inputs, params, table, out, trace):
 
     # slices
     slice_born = np.zeros(n_slices, dtype=np.bool_)
+    slice_reacted = np.zeros(n_slices, dtype=np.bool_)
     slice_shape_t = np.zeros(n_slices)  # isentropic history of each element [K]
     slice_t = np.zeros(n_slices)
     slice_no = np.zeros(n_slices)  # mol NO per kg of element
@@ -584,14 +585,14 @@ def simulate_point(inputs, params, table, out, trace):
     while theta_deg < evo - 1e-9:
         step += 1
         # fine steps from 10 deg before the spark while the charge burns or the elements still react
-        fine = firing and theta_deg > theta_start - 10.0 and (
-            (not ignited) or theta_deg < theta_start + duration or chemistry_active
-        )
+        fine = firing and theta_deg > theta_start - 10.0 and ((not ignited) or theta_deg < theta_start + duration)
         dtheta_deg = step_nominal if fine else COARSE_STEP_FACTOR * step_nominal
         if theta_deg + dtheta_deg > evo - 1e-9:
             dtheta_deg = evo - theta_deg
         elif firing and (not ignited) and theta_deg < theta_start - 10.0 and theta_deg + dtheta_deg > theta_start - 10.0:
             dtheta_deg = theta_start - 10.0 - theta_deg  # land on the start of the fine region
+        elif fine and ignited and theta_deg + dtheta_deg > theta_start + duration + 1e-9:
+            dtheta_deg = theta_start + duration - theta_deg  # and on its end, so the grid moves smoothly with spark
         dtheta = dtheta_deg * DEG
         dt_s = dtheta / omega_rad_s
         # ignition: the burn duration from the spark-time unburned state
@@ -681,20 +682,15 @@ def simulate_point(inputs, params, table, out, trace):
                 cp_b = poly_cp_over_r(c_b_low if t_b < t_mid else c_b_high, t_b) / n_b_total
                 t_b = t_b * math.exp(math.log(p_new / p) / cp_b)
             # burned-gas elements
+            log_pressure_ratio = math.log(p_new / p)
             mean_shape = 0.0
             n_born = 0
             for k in range(n_slices):
                 if slice_born[k]:
-                    cp_k = 0.0
-                    for j in range(N_PRODUCTS):
-                        if slice_x[k, j] > 0.0:
-                            off = 3 if slice_shape_t[k] < t_mid else 10
-                            tt = slice_shape_t[k]
-                            cp_k += slice_x[k, j] * (
-                                table[j, off] + tt * (table[j, off + 1] + tt * (table[j, off + 2]
-                                + tt * (table[j, off + 3] + tt * table[j, off + 4])))
-                            )
-                    slice_shape_t[k] *= math.exp(math.log(p_new / p) / cp_k)
+                    # isentropic element: c_p of the burned-zone composition at the element's temperature
+                    tt = slice_shape_t[k]
+                    cp_k = poly_cp_over_r(c_b_low if tt < t_mid else c_b_high, tt) / n_b_total
+                    slice_shape_t[k] *= math.exp(log_pressure_ratio / cp_k)
                 elif x_b >= (k + 0.5) / n_slices:
                     slice_born[k] = True
                     # warm start from the previous element (or the ignition flame for the first one)
@@ -734,8 +730,9 @@ def simulate_point(inputs, params, table, out, trace):
                 slice_t[k] = t_k
                 if t_k > t_max_burned:
                     t_max_burned = t_k
-                if t_k < KINETICS_FREEZE_K:
+                if t_k < KINETICS_FREEZE_K and slice_reacted[k]:
                     continue
+                slice_reacted[k] = True
                 chemistry_active = True
                 predict_state(table, slice_state[k], slice_t_solved[k], slice_p_solved[k], t_k, p_new, slice_x[k])
                 it = equilibrium_track_tol(table, t_k, p_new, b_u, slice_state[k], x_work, 1, ELEMENT_TOLERANCE, False)
