@@ -158,7 +158,7 @@ def test_simulate_case_passes_parameters_and_transforms_to_drive_settings():
     settings = _drive_settings(types.SimpleNamespace(DriveSettings=WithHooks), case)
     assert (settings.fuel_flow_scale, settings.rpm_scale) == (1.2, 0.83)
     assert settings.compression_ratio == case.compression_ratio
-    with pytest.raises(NotImplementedError, match="fuel_flow_scale"):
+    with pytest.raises(TypeError, match="fuel_flow_scale"):
         _drive_settings(types.SimpleNamespace(DriveSettings=WithoutHooks), case)
     plain = dataset_cases("test-data-1a")[0]
     assert _drive_settings(types.SimpleNamespace(DriveSettings=WithoutHooks), plain).spark_offset_deg == plain.spark_offset_deg

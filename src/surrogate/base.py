@@ -8,6 +8,8 @@ float64 arrays of shape (n, n_features) and (n, n_outputs).
 
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
@@ -18,7 +20,7 @@ from surrogate.validation import check_X, check_X_y
 __all__ = ["ScaledRegressor"]
 
 
-class ScaledRegressor(RegressorMixin, BaseEstimator):
+class ScaledRegressor(RegressorMixin, BaseEstimator, metaclass=abc.ABCMeta):
     """Base class: scale inputs and outputs in ``fit``, inverse-transform in ``predict``.
 
     Fitted attributes
@@ -45,8 +47,10 @@ class ScaledRegressor(RegressorMixin, BaseEstimator):
         y = self.y_scaler_._inverse(ys.reshape(len(X), self.n_outputs_))
         return y[:, 0] if self.y_ndim_ == 1 else y
 
-    def _fit_scaled(self, Xs: np.ndarray, ys: np.ndarray) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _fit_scaled(self, Xs: np.ndarray, ys: np.ndarray) -> None:
+        """Train on scaled inputs and outputs (each subclass's model)."""
 
-    def _predict_scaled(self, Xs: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _predict_scaled(self, Xs: np.ndarray) -> np.ndarray:
+        """Predict scaled outputs for scaled inputs."""

@@ -129,7 +129,7 @@ def _drive_settings(drive, case):
             values[name] = value
         elif value != 1.0:
             # Silently dropping a dataset transform would mislabel test-data-2 as out of range.
-            raise NotImplementedError(f"pmodes.drive.DriveSettings has no field {name!r}; case {case.case_id} "
+            raise TypeError(f"pmodes.drive.DriveSettings has no field {name!r}; case {case.case_id} "
                                       f"needs {name} = {value}")
     return drive.DriveSettings(**values)
 
