@@ -112,7 +112,8 @@ ENGINE_OUTPUT_COLUMNS = (
 )
 DRIVE_COLUMNS = (
     "time_s", "speed_mps", "gear", "rpm", "torque_demand_nm", "load_fraction", "throttle_or_boost_ratio",
-    "inlet_temperature_k", "specific_humidity_kg_per_kg", "external_egr_fraction", "residual_fraction",
+    "inlet_temperature_k", "specific_humidity_kg_per_kg", "external_egr_fraction", "commanded_egr_fraction",
+    "residual_fraction",
     "wall_temperature_k", "residual_temperature_k", "fuel_cutoff", "torque_limited",
 )
 SERIES_COLUMNS = DRIVE_COLUMNS + ML_INPUT_COLUMNS + ML_TARGET_COLUMNS + ENGINE_OUTPUT_COLUMNS
@@ -430,7 +431,8 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         "inlet_temperature_k": t_in,
         "specific_humidity_kg_per_kg": np.full(n, omega),
         "external_egr_fraction": egr,
-        "residual_fraction": residual,
+        "commanded_egr_fraction": residual,  # swept internal EGR + ECU EGR, the engine's internal_egr_fraction
+        "residual_fraction": out["residual_fraction"],  # total trapped residual incl. the clearance-volume gas
         "wall_temperature_k": t_wall,
         "residual_temperature_k": t_res,
         "fuel_cutoff": np.asarray(cutoff, dtype=bool),
