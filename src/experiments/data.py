@@ -10,7 +10,8 @@ Cache layout (``paths.data_dir``)::
 ``key`` is the first 16 hex digits of the SHA-256 of the resolved campaign configuration
 (``pmodes.campaign.load_config`` of the ``sampling`` group: levels, commutes, seed and dataset
 definitions), the case options (``simulator.duration_s``, ``vehicle.vehicle_id``), the case simulator
-(``module:function``), ``dataset.limit`` and the store format. Anything that changes the simulated
+(``module:function``), the digest of the pmodes sources (``pmodes.jit.source_digest``), ``dataset.limit``
+and the store format. Anything that changes the simulated
 numbers changes the key; the executor and the worker count do not (the campaign is bitwise identical
 across executors). A complete file (no failed cases) is reused as is; otherwise ``build_dataset``
 resumes it. Builds of one key are serialised by an ``flock`` on ``<key>/.lock``, so parallel jobs of a
@@ -103,6 +104,7 @@ def simulator_fn(simulator):
 def cache_key(cfg) -> tuple[str, dict]:
     """``(key, description)`` of the datasets a config asks for (see the module docstring)."""
     from pmodes.campaign import FORMAT_VERSION, load_config
+    from pmodes.jit import source_digest
 
     fn = simulator_fn(cfg.simulator)
     description = {
@@ -111,6 +113,8 @@ def cache_key(cfg) -> tuple[str, dict]:
         "simulator": f"{fn.__module__}:{fn.__qualname__}",
         "limit": cfg.dataset.limit,
         "format_version": FORMAT_VERSION,
+        # the simulator's code: an edited pmodes makes different data, so it must not reuse old files
+        "pmodes_source": source_digest(),
     }
     text = json.dumps(description, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16], description
