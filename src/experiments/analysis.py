@@ -13,13 +13,21 @@ left alone.
 * :func:`timings` - fit and inference times per run (the paper's bar plots).
 * :func:`predictions` - the observed/predicted table of a run and test set (the scatter plots).
 * :func:`sweep_runs` - the job runs under one sweep's parent run.
+* :func:`study_runs` - the finished job runs of a study, an empty table when the study does not exist.
+* :func:`metric_by_train_points` - ``train.n_points`` x outputs (the training-size figure).
+* :func:`transfer_table` - ``model, output, before, after`` on test-data-2 (the transfer-learning figure).
+* :func:`tracking_uri_from_env`, :func:`figures_dir`, :func:`save_figure` - what the notebooks share:
+  ``$MLFLOW_TRACKING_URI`` (default the project store), ``$MALTESE_FIGURES_DIR`` (default
+  ``<repo>/figures``), and one PNG + one PDF per figure; :func:`placeholder_figure` for a study with no runs.
 """
 
 from __future__ import annotations
 
 import pandas as pd
 
-__all__ = ["default_tracking_uri", "runs", "tidy_metrics", "metric_table", "timings", "predictions", "sweep_runs"]
+__all__ = ["default_tracking_uri", "runs", "tidy_metrics", "metric_table", "timings", "predictions", "sweep_runs",
+           "study_runs", "metric_by_train_points", "transfer_table", "tracking_uri_from_env", "figures_dir",
+           "save_figure", "placeholder_figure"]
 
 _RUN_COLUMNS = ["run_id", "run_name", "status", "parent_run_id", "model", "train_size", "experiment_id", "start_time"]
 
@@ -132,3 +140,78 @@ def sweep_runs(parent_run_id: str, tracking_uri: str | None = None) -> pd.DataFr
     parent = client.get_run(parent_run_id)
     found = _search(client, [parent.info.experiment_id], f"tags.`mlflow.parentRunId` = {_quote(parent_run_id)}")
     return _frame(found).sort_values("start_time").reset_index(drop=True)
+
+
+def study_runs(experiment: str, tracking_uri: str | None = None, tags: dict | None = None) -> pd.DataFrame:
+    """Finished job runs of ``experiment``; an empty table (``runs`` columns) when the study does not exist."""
+    try:
+        return runs(experiment, tracking_uri, tags=tags, status="FINISHED")
+    except KeyError:
+        return pd.DataFrame(columns=_RUN_COLUMNS)
+
+
+def metric_by_train_points(frame: pd.DataFrame, test_set: str = "test_1a", metric: str = "mape") -> pd.DataFrame:
+    """``train.n_points`` (int, ascending) x output table of ``metric`` on ``test_set`` (last run wins)."""
+    if "params.train.n_points" not in frame:
+        raise KeyError("no params.train.n_points in these runs")
+    tidy = tidy_metrics(frame)
+    points = dict(zip(frame["run_id"], frame["params.train.n_points"].astype(int)))
+    tidy = tidy.assign(n_points=tidy["run_id"].map(points))
+    return metric_table(tidy, test_set, metric, index="n_points").sort_index()
+
+
+def transfer_table(tidy: pd.DataFrame, metric: str = "mape") -> pd.DataFrame:
+    """``model, output, before, after``: ``metric`` on ``test_2`` and ``test_2_adapted`` (per-output rows only).
+
+    Models with only one of the two are kept with NaN for the other; empty when no run has either.
+    """
+    columns = ["model", "output", "before", "after"]
+    part = tidy[(tidy.metric == metric) & tidy.test_set.isin(["test_2", "test_2_adapted"])
+                & ~tidy.output.isin(["mean", "min", "max"])]
+    if part.empty:
+        return pd.DataFrame(columns=columns)
+    wide = part.pivot_table(index=["model", "output"], columns="test_set", values="value", aggfunc="last")
+    wide = wide.reindex(columns=["test_2", "test_2_adapted"]).rename(columns={"test_2": "before",
+                                                                              "test_2_adapted": "after"})
+    return wide.reset_index()[columns]
+
+
+def tracking_uri_from_env() -> str:
+    """``$MLFLOW_TRACKING_URI`` when set (and not empty), else :func:`default_tracking_uri`."""
+    import os
+
+    return os.environ.get("MLFLOW_TRACKING_URI") or default_tracking_uri()
+
+
+def figures_dir():
+    """``$MALTESE_FIGURES_DIR`` when set, else ``<repo>/figures``; created if missing."""
+    import os
+    from pathlib import Path
+
+    from experiments.paths import repo_root
+
+    path = Path(os.environ.get("MALTESE_FIGURES_DIR") or repo_root() / "figures")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def save_figure(fig, name: str, directory=None) -> list:
+    """Save ``fig`` as ``<directory>/<name>.png`` (150 dpi) and ``.pdf``; returns the two paths."""
+    from pathlib import Path
+
+    directory = Path(directory) if directory is not None else figures_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = [directory / f"{name}.png", directory / f"{name}.pdf"]
+    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    return paths
+
+
+def placeholder_figure(message: str, figsize=(6.0, 2.5)):
+    """A figure that only says ``message`` (a study with no runs yet), so every notebook still saves a file."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=figsize)
+    ax.text(0.5, 0.5, message, ha="center", va="center", wrap=True)
+    ax.set_axis_off()
+    return fig
