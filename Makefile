@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run cycle test test-slow bench ui clean
+.PHONY: setup run cycle test test-slow bench ui figures clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,6 +23,10 @@ cycle: $(STAMP)
 # MLflow UI on 127.0.0.1 over the same store the runs write to
 ui: $(STAMP)
 	$(PY) -m mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlruns/mlflow.db --default-artifact-root $(CURDIR)/mlruns/artifacts --host 127.0.0.1 --port 5000
+
+# Execute the figure notebooks headless (they read MLflow only; PNG + PDF under figures/)
+figures: $(STAMP)
+	$(PY) tools/run_notebooks.py
 
 test: $(STAMP)
 	$(PY) -m pytest -m "not slow" -q
