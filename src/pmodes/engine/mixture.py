@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pmodes.jit import njit
+from pmodes.thermo.nasa7 import cp_R, h_RT
 
 N_PRODUCTS = 12
 COL_T_MID = 1
@@ -68,22 +69,14 @@ def poly_cp_over_r(c, t):
 
 @njit
 def species_u_over_r(table, j, t):
-    """u/R [K] of one mole of species j (absolute, formation included)."""
-    off = COL_LOW if t < table[j, COL_T_MID] else COL_HIGH
-    a1 = table[j, off]
-    a2 = table[j, off + 1]
-    a3 = table[j, off + 2]
-    a4 = table[j, off + 3]
-    a5 = table[j, off + 4]
-    a6 = table[j, off + 5]
-    return t * (a1 + t * (a2 / 2.0 + t * (a3 / 3.0 + t * (a4 / 4.0 + t * a5 / 5.0)))) + a6 - t
+    """u/R [K] of one mole of species j (absolute, formation included): T (h/RT - 1)."""
+    return t * (h_RT(table, j, t) - 1.0)
 
 
 @njit
 def species_cp_over_r(table, j, t):
-    """c_p/R of species j."""
-    off = COL_LOW if t < table[j, COL_T_MID] else COL_HIGH
-    return table[j, off] + t * (table[j, off + 1] + t * (table[j, off + 2] + t * (table[j, off + 3] + t * table[j, off + 4])))
+    """c_p/R of species j (:func:`pmodes.thermo.nasa7.cp_R`)."""
+    return cp_R(table, j, t)
 
 
 @njit
