@@ -50,7 +50,19 @@ class SerialExecutor:
         return future
 
 
-class ProcessExecutor:
+class _PoolExecutor:
+    """Shared shutdown and submit of the pool-backed executors (``self._pool`` set in ``__enter__``)."""
+
+    def __exit__(self, exc_type, *exc):
+        # On an error (KeyboardInterrupt included) do not wait for queued cases.
+        self._pool.shutdown(wait=exc_type is None, cancel_futures=exc_type is not None)
+        return False
+
+    def submit(self, fn, *args, **kwargs) -> Future:
+        return self._pool.submit(fn, *args, **kwargs)
+
+
+class ProcessExecutor(_PoolExecutor):
     """A :class:`concurrent.futures.ProcessPoolExecutor` of ``workers`` processes (default: available cores).
 
     Workers are started with the ``spawn`` method: each begins from a fresh interpreter (no inherited locks
@@ -67,16 +79,8 @@ class ProcessExecutor:
         self._pool = ProcessPoolExecutor(**self._args)
         return self
 
-    def __exit__(self, exc_type, *exc):
-        # On an error (KeyboardInterrupt included) do not wait for queued cases.
-        self._pool.shutdown(wait=exc_type is None, cancel_futures=exc_type is not None)
-        return False
 
-    def submit(self, fn, *args, **kwargs) -> Future:
-        return self._pool.submit(fn, *args, **kwargs)
-
-
-class MPIExecutor:
+class MPIExecutor(_PoolExecutor):
     """An :class:`mpi4py.futures.MPIPoolExecutor`; workers are the other MPI ranks (or spawned ones)."""
 
     def __init__(self, workers=None, initializer=None, initargs=()):
@@ -95,12 +99,6 @@ class MPIExecutor:
         self.n_workers = int(self._pool.num_workers)
         return self
 
-    def __exit__(self, exc_type, *exc):
-        self._pool.shutdown(wait=exc_type is None, cancel_futures=exc_type is not None)
-        return False
-
-    def submit(self, fn, *args, **kwargs) -> Future:
-        return self._pool.submit(fn, *args, **kwargs)
 
 
 def make_executor(name: str, workers=None, initializer=None, initargs=()):
