@@ -95,6 +95,11 @@ ELEMENT_TOLERANCE = 1e-4
 # Outside combustion (before the spark, and after the burn once the elements are below KINETICS_FREEZE_K) the smooth
 # compression and expansion are integrated with this multiple of the crank-angle step.
 COARSE_STEP_FACTOR = 2.0
+# The step grid lands on the spark angle; a step that ends on it (to round-off) must not ignite the charge,
+# or round-off would decide between two ignition states and make the outputs jump with the spark timing.
+ANGLE_TOLERANCE_DEG = 1e-7
+# An element born exactly at a step end still gets this (negligible) weight, so weighted means stay defined.
+MIN_STEP_SHARE = 1e-6
 # Exhaust-port heat loss: T_exh = T_w + (T_port - T_w) exp(-NTU), NTU = NTU_rated (mdot_rated/mdot)^0.4.
 # A pure h ~ mdot^0.8 film would give 0.2; 0.4 also covers the longer residence and conduction at low flow,
 # calibrated to the idle / city / WOT manifold temperatures of physics.md §14.
@@ -267,6 +272,16 @@ N_TRACE = len(TRACE_FIELDS)
 STATUS_OK = 0.0
 STATUS_EQUILIBRIUM_FAILED = 1.0
 STATUS_TEMPERATURE_FAILED = 2.0
+
+@njit
+def _share_above(t_start_k, t_end_k, t_freeze_k):
+    """Share of a step spent above ``t_freeze_k`` when T goes linearly from ``t_start_k`` to ``t_end_k``."""
+    if t_end_k >= t_freeze_k:
+        return 1.0
+    if t_start_k <= t_freeze_k:
+        return 0.0
+    return (t_start_k - t_freeze_k) / (t_start_k - t_end_k)
+
 
 @njit
 def _temperature_from_energy(u_target_over_r, c_low, c_high, t_mid, n_products, fuel_moles, table, t_guess):
@@ -524,6 +539,9 @@ def simulate_point(inputs, params, table, out, trace):
     # slices
     slice_born = np.zeros(n_slices, dtype=np.bool_)
     slice_reacted = np.zeros(n_slices, dtype=np.bool_)
+    # share of the current step an element has existed: < 1 in its birth step, 1 afterwards (kinetics
+    # then vary continuously with the crossing angle instead of jumping by a whole step's formation)
+    slice_step_share = np.ones(n_slices)
     slice_shape_t = np.zeros(n_slices)  # isentropic history of each element [K]
     slice_t = np.zeros(n_slices)
     slice_no = np.zeros(n_slices)  # mol NO per kg of element
@@ -596,7 +614,7 @@ def simulate_point(inputs, params, table, out, trace):
         dtheta = dtheta_deg * DEG
         dt_s = dtheta / omega_rad_s
         # ignition: the burn duration from the spark-time unburned state
-        if firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
+        if firing and (not ignited) and theta_deg + dtheta_deg > theta_start + ANGLE_TOLERANCE_DEG:
             # water mole fraction of the fresh charge, weighted (physics.md §6)
             x_h2o_fresh = (m_water / MOLAR_MASS_KG_PER_MOL[I_H2O]) / n_u_total_with_fuel
             dilution = x_res + 1.35 * x_h2o_fresh
@@ -674,6 +692,7 @@ def simulate_point(inputs, params, table, out, trace):
             # unburned end gas: isentropic with real c_p (midpoint rule in ln T)
             cp_u = (poly_cp_over_r(c_u_low if t_u < t_mid else c_u_high, t_u)
                     + n_f * species_cp_over_r(table, I_FUEL, t_u)) / n_u_total_with_fuel
+            t_u_step_start = t_u
             t_u = t_u * math.exp(math.log(p_new / p) / cp_u)
             if x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
                 t_b = (n_mix * t_new - (1.0 - x_b) * n_u_total_with_fuel * t_u) / (x_b * n_b_total)
@@ -684,6 +703,7 @@ def simulate_point(inputs, params, table, out, trace):
             # burned-gas elements
             log_pressure_ratio = math.log(p_new / p)
             mean_shape = 0.0
+            weight_born = 0.0
             n_born = 0
             for k in range(n_slices):
                 if slice_born[k]:
@@ -693,6 +713,14 @@ def simulate_point(inputs, params, table, out, trace):
                     slice_shape_t[k] *= math.exp(log_pressure_ratio / cp_k)
                 elif x_b >= (k + 0.5) / n_slices:
                     slice_born[k] = True
+                    if x_b > x_b_start:
+                        slice_step_share[k] = min(1.0, max(MIN_STEP_SHARE, (x_b - (k + 0.5) / n_slices) / (x_b - x_b_start)))
+                    # born where x_b crossed the element's mid-point inside the step (log-linear p and T_u),
+                    # then compressed with the burned gas to the step end: the birth state does not jump
+                    # from one step end to the next as the crossing moves
+                    before = 1.0 - slice_step_share[k]
+                    p_birth = p * math.exp(before * log_pressure_ratio)
+                    t_u_birth = t_u_step_start * (t_u / t_u_step_start) ** before
                     # warm start from the previous element (or the ignition flame for the first one)
                     for q in range(6):
                         slice_state[k, q] = slice_state[k - 1, q] if k > 0 else eq_state[q]
@@ -700,16 +728,17 @@ def simulate_point(inputs, params, table, out, trace):
                     for j in range(N_PRODUCTS):
                         x_work[j] = slice_x[k - 1, j] if k > 0 else x_b_eq[j]
                     if k > 0:
-                        predict_state(table, slice_state[k], t_warm, slice_p_solved[k - 1], t_warm, p_new, x_work)
+                        predict_state(table, slice_state[k], t_warm, slice_p_solved[k - 1], t_warm, p_birth, x_work)
                     else:
-                        predict_state(table, slice_state[k], t_warm, p_b_solved, t_warm, p_new, x_work)
-                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p_new, slice_state[k], x_work, t_b, t_warm)
+                        predict_state(table, slice_state[k], t_warm, p_b_solved, t_warm, p_birth, x_work)
+                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u_birth), b_u, p_birth, slice_state[k], x_work, t_b, t_warm)
                     slice_t_solved[k] = t_k0
-                    slice_p_solved[k] = p_new
+                    slice_p_solved[k] = p_birth
                     if not (t_k0 > 0.0):
                         out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                         return
-                    slice_shape_t[k] = t_k0
+                    cp_k = poly_cp_over_r(c_b_low if t_k0 < t_mid else c_b_high, t_k0) / n_b_total
+                    slice_shape_t[k] = t_k0 * math.exp(math.log(p_new / p_birth) / cp_k)
                     mw = 0.0
                     for j in range(N_PRODUCTS):
                         slice_x[k, j] = x_work[j]
@@ -717,21 +746,30 @@ def simulate_point(inputs, params, table, out, trace):
                     slice_mw[k] = mw
                     slice_co[k] = x_work[I_CO] / mw
                 if slice_born[k]:
-                    mean_shape += slice_shape_t[k]
+                    mean_shape += slice_step_share[k] * slice_shape_t[k]
+                    weight_born += slice_step_share[k]
                     n_born += 1
             scale = 1.0
-            if n_born > 0 and x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
-                scale = t_b / (mean_shape / n_born)
+            if n_born > 0 and weight_born > 0.0 and x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
+                scale = t_b / (mean_shape / weight_born)
             chemistry_active = False
             for k in range(n_slices):
                 if not slice_born[k]:
                     continue
                 t_k = slice_shape_t[k] * scale
+                t_prev_k = slice_t[k]
                 slice_t[k] = t_k
                 if t_k > t_max_burned:
                     t_max_burned = t_k
-                if t_k < KINETICS_FREEZE_K and slice_reacted[k]:
-                    continue
+                no_share = 1.0
+                co_share = 1.0 if t_k >= CO_FREEZE_K else 0.0
+                if slice_reacted[k]:
+                    # the step that cools the element through a freeze temperature reacts for the share of
+                    # the step spent above it (linear in T), so freezing does not jump with the step grid
+                    no_share = _share_above(t_prev_k, t_k, KINETICS_FREEZE_K)
+                    co_share = _share_above(t_prev_k, t_k, CO_FREEZE_K)
+                    if no_share <= 0.0:
+                        continue
                 slice_reacted[k] = True
                 chemistry_active = True
                 predict_state(table, slice_state[k], slice_t_solved[k], slice_p_solved[k], t_k, p_new, slice_x[k])
@@ -750,11 +788,12 @@ def simulate_point(inputs, params, table, out, trace):
                 rho = p_new * mw / (R_UNIVERSAL * t_k)  # kg/m^3
                 r1, r23, no_eq = zeldovich_rates(t_k, p_new, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH])
                 no_conc = slice_no[k] * rho * 1e-6  # mol/cm^3
-                no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_s, n_sub)
+                dt_k = dt_s * slice_step_share[k]
+                no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_k * no_share, n_sub)
                 slice_no[k] = no_conc / (rho * 1e-6)
-                if t_k >= CO_FREEZE_K:
+                if co_share > 0.0:
                     rate = co_relaxation_rate_per_s(t_k, p_new, x_work[I_OH], x_work[I_O2])
-                    slice_co[k] = co_step(slice_co[k], x_work[I_CO] / mw, rate, dt_s)
+                    slice_co[k] = co_step(slice_co[k], x_work[I_CO] / mw, rate, dt_k * co_share)
             # the burned zone's composition (for its energy) is the mole-weighted mean of its elements
             if n_born > 0:
                 total = 0.0
@@ -762,7 +801,7 @@ def simulate_point(inputs, params, table, out, trace):
                     acc = 0.0
                     for k in range(n_slices):
                         if slice_born[k]:
-                            acc += slice_x[k, j] / slice_mw[k]
+                            acc += slice_step_share[k] * slice_x[k, j] / slice_mw[k]
                     x_b_eq[j] = acc
                     total += acc
                 for j in range(N_PRODUCTS):
@@ -771,6 +810,8 @@ def simulate_point(inputs, params, table, out, trace):
                 for j in range(N_PRODUCTS):
                     n_b_vec[j] = n_b_total * x_b_eq[j]
                 accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
+            for k in range(n_slices):
+                slice_step_share[k] = 1.0
         else:
             t_u = t_new
             t_b = t_new
