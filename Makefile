@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run cycle test test-slow bench ui figures clean
+.PHONY: setup run cycle test test-slow bench ui figures paper clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -27,6 +27,11 @@ ui: $(STAMP)
 # Execute the figure notebooks headless (they read MLflow only; PNG + PDF under figures/)
 figures: $(STAMP)
 	$(PY) tools/run_notebooks.py
+
+# The whole study at full size (compare_methods, training_size, transfer_learning), then the figures and
+# figures/results.md beside the paper's numbers; prints its time estimate first. ARGS="--models dnn,lm" etc.
+paper: $(STAMP)
+	$(PY) -m experiments.paper $(ARGS)
 
 test: $(STAMP)
 	$(PY) -m pytest -m "not slow" -q

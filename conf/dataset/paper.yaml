@@ -9,14 +9,14 @@ limit: null                  # simulate only the first N cases of each dataset (
 inputs:
   - ambient_temperature_k
   - relative_humidity
-  - internal_egr_fraction
+  - residual_fraction        # "valve timing (internal EGR)": total trapped residual (swept EGR + ECU EGR + clearance gas)
   - compression_ratio
   - spark_advance_deg_btdc
   - gear_ratio
   - fuel_flow_g_per_s
   - air_fuel_ratio
   - inlet_pressure_pa
-  - air_flow_g_per_s
+  - intake_air_mass_mg_per_cycle  # "intake air mass": trapped air per cylinder and cycle (air flow = fuel flow x AFR)
 targets:
   - exhaust_temperature_k
   - exhaust_pressure_pa

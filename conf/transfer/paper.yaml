@@ -1,4 +1,5 @@
-# Paper §3.5: adapt to test-data-2 with its first case (1,500 points); evaluate on its other cases.
+# Paper §3.5, per model: freeze_hl0_2 for the DNN (it has fit_transfer), retrain_scratch for the others
+# (method auto). Adapt to test-data-2 with its first case (1,500 points); evaluate on its other cases.
 # DNN: fit_transfer with HL0-HL2 frozen (HL3-HL5 and the output layer retrained); models without
 # fit_transfer: retrained from scratch on the training points + the adaptation points.
 defaults:

@@ -252,6 +252,20 @@ def run(cfg) -> float:
         mlflow.end_run(status=status)
 
 
+def split_adaptation(data: datasets.ModelData, adapt_cases: int, name: str = "the transfer dataset"):
+    """(adaptation, held-out) parts of ``data``: its first ``adapt_cases`` whole cases, and all the others.
+
+    Cases are never split, so no second of a drive cycle used for adaptation is evaluated on (each case is
+    one 1,500-s drive cycle: ``adapt_cases=1`` gives the paper's 1,500 adaptation points).
+    """
+    ids = data.case_ids
+    if not 1 <= adapt_cases < len(ids):
+        raise datasets.DatasetError(f"transfer.adapt_cases = {adapt_cases}, but {name} has {len(ids)} case(s): at "
+                                    "least one case must be left to evaluate on")
+    chosen = np.isin(data.case_id, ids[:adapt_cases])
+    return data.subset(chosen), data.subset(~chosen)
+
+
 def _transfer(cfg, model, train, ref, inputs, targets, seeds, tables, predictions):
     """Adapt ``model`` to ``transfer.dataset``: its first ``adapt_cases`` cases; evaluate on the others."""
     import mlflow
@@ -263,13 +277,9 @@ def _transfer(cfg, model, train, ref, inputs, targets, seeds, tables, prediction
     label = str(transfer.name)
     data = datasets.load_xy(ref, inputs, targets)
     _log_dataset(ref, label, inputs + targets)
+    adapt, held_out = split_adaptation(data, int(transfer.adapt_cases), ref.name)
     ids = data.case_ids
     k = int(transfer.adapt_cases)
-    if not 1 <= k < len(ids):
-        raise datasets.DatasetError(f"transfer.adapt_cases = {k}, but {ref.name} has {len(ids)} case(s): at least "
-                                    "one case must be left to evaluate on")
-    adapt = data.subset(np.isin(data.case_id, ids[:k]))
-    held_out = data.subset(~np.isin(data.case_id, ids[:k]))
     metrics = {}
     tables[label], timing = evaluate(model, held_out)
     predictions[label] = (held_out, timing.y_pred)

@@ -82,18 +82,23 @@ __all__ = [
     "energy_balance",
 ]
 
-#: The paper's 10 ML inputs (units in the names).
+#: The paper's 10 ML inputs (units in the names). Two are read as the engine sees them (DESIGN §3.3):
+#: "valve timing (internal EGR)" is the total trapped residual fraction ``residual_fraction`` (the swept
+#: valve-timing EGR + the ECU's EGR + the clearance-volume gas; the swept level alone is the series column
+#: ``internal_egr_fraction``), and "intake air mass" is the trapped air per cylinder and cycle
+#: ``intake_air_mass_mg_per_cycle`` (the air *flow* is fuel flow x AFR exactly, so as an input it adds
+#: nothing, while the per-cycle mass with the flows fixes the engine speed).
 ML_INPUT_COLUMNS = (
     "ambient_temperature_k",
     "relative_humidity",
-    "internal_egr_fraction",
+    "residual_fraction",
     "compression_ratio",
     "spark_advance_deg_btdc",
     "gear_ratio",
     "fuel_flow_g_per_s",
     "air_fuel_ratio",
     "inlet_pressure_pa",
-    "air_flow_g_per_s",
+    "intake_air_mass_mg_per_cycle",
 )
 #: The paper's 5 ML targets; ``torque_nm`` is the gross indicated torque (positive whenever fuelled).
 ML_TARGET_COLUMNS = ("exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm")
@@ -112,8 +117,8 @@ ENGINE_OUTPUT_COLUMNS = (
 )
 DRIVE_COLUMNS = (
     "time_s", "speed_mps", "gear", "rpm", "torque_demand_nm", "load_fraction", "throttle_or_boost_ratio",
-    "inlet_temperature_k", "specific_humidity_kg_per_kg", "external_egr_fraction", "commanded_egr_fraction",
-    "residual_fraction",
+    "inlet_temperature_k", "specific_humidity_kg_per_kg", "internal_egr_fraction", "external_egr_fraction",
+    "commanded_egr_fraction", "air_flow_g_per_s",
     "wall_temperature_k", "residual_temperature_k", "fuel_cutoff", "torque_limited",
 )
 SERIES_COLUMNS = DRIVE_COLUMNS + ML_INPUT_COLUMNS + ML_TARGET_COLUMNS + ENGINE_OUTPUT_COLUMNS
@@ -447,6 +452,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         "fuel_flow_g_per_s": fuel_flow,
         "air_fuel_ratio": afr_actual,
         "inlet_pressure_pa": p_in,
+        "intake_air_mass_mg_per_cycle": air_cyc * 1e6,
         "air_flow_g_per_s": air_flow,
         # the 5 ML targets
         "exhaust_temperature_k": out["exhaust_temperature_k"],

@@ -1,0 +1,126 @@
+"""The study's results beside the paper's numbers, as one markdown table per finding (``figures/results.md``).
+
+Everything is read from MLflow through :mod:`experiments.analysis`; nothing here trains or simulates. The
+paper's numbers (Aithal & Balaprakash, ``shared/paper/maltese.tex``) are quoted in :data:`PAPER` with the
+section they come from. A study that has not been run yet gives a line saying so instead of a table.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+from experiments import analysis
+
+__all__ = ["PAPER", "results_markdown", "smallest_size_within"]
+
+#: The paper's reported figures (section in the comment).
+PAPER = {
+    # §3.3 and the abstract: DNN MAPE at most 0.59 % (test-data-1a) and 1.07 % (test-data-1b), r > 0.99
+    "dnn_max_mape": {"test_1a": 0.59, "test_1b": 1.07},
+    "dnn_min_r": 0.99,
+    # §3.3: MAPE of all methods 0.2-2.5 % on Texh, pexh, NO and torque; CO up to 10.39 % (1a) / 7.23 % (1b)
+    "methods_mape_range": "0.2-2.5 % (T_exh, p_exh, NO, torque); CO up to 10.39 % (1a), 7.23 % (1b)",
+    # §3.3, Fig. 3: DNN training ~1,000 s on a P100; inference 16 us per configuration (6,000 points, ~0.1 s)
+    "dnn_fit_s": 1000.0,
+    "dnn_predict_us_per_config": 16.0,
+    # §3.4: MAPE <= 1 % on every output first reached with 48,000 points; 3,000 points give 6.26-23.39 %
+    "size_within_1_percent": 48000,
+    # §3.5: test-data-2 MAPE ranges over all methods, before and after adaptation [%]
+    "transfer_before": {"exhaust_temperature_k": (1.71, 20.24), "exhaust_pressure_pa": (10.21, 22.73),
+                        "no_ppm": (1.83, 15.25), "co_ppm": (10.61, 269.43), "torque_nm": (5.34, 46.86)},
+    "transfer_after": {"exhaust_temperature_k": (0.41, 1.99), "exhaust_pressure_pa": (1.53, 6.93),
+                       "no_ppm": (0.57, 2.22), "co_ppm": (3.62, 8.09), "torque_nm": (1.89, 6.71)},
+    "transfer_after_max": 5.5,
+}
+
+
+def _fmt(value, digits=2):
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+
+
+def _markdown(frame: pd.DataFrame, digits=2) -> str:
+    cols = [str(c) for c in frame.columns]
+    lines = ["| " + " | ".join([str(frame.index.name or "")] + cols) + " |",
+             "|" + "---|" * (len(cols) + 1)]
+    for idx, row in frame.iterrows():
+        cells = [_fmt(v, digits) if isinstance(v, (float, int)) and not isinstance(v, bool) else str(v) for v in row]
+        lines.append("| " + " | ".join([str(idx)] + cells) + " |")
+    return "\n".join(lines)
+
+
+def smallest_size_within(by_size: pd.DataFrame, limit_percent: float = 1.0):
+    """Smallest ``train.n_points`` whose MAPE is at most ``limit_percent`` on every output (None if none)."""
+    ok = by_size[(by_size <= limit_percent).all(axis=1)]
+    return int(ok.index.min()) if len(ok) else None
+
+
+def _methods_section(uri) -> list[str]:
+    runs = analysis.study_runs("compare_methods", uri)
+    if runs.empty:
+        return ["## Method comparison (paper §3.3)", "", "No `compare_methods` runs in this store yet.", ""]
+    tidy = analysis.tidy_metrics(runs)
+    out = ["## Method comparison (paper §3.3)", ""]
+    for test_set in ("test_1a", "test_1b"):
+        mape = analysis.metric_table(tidy, test_set, "mape")
+        r = analysis.metric_table(tidy, test_set, "r")
+        out += [f"MAPE [%] on {test_set} (paper: {PAPER['methods_mape_range']}):", "", _markdown(mape), "",
+                f"Pearson r on {test_set} (paper, DNN: > {PAPER['dnn_min_r']}):", "", _markdown(r, 4), ""]
+        if "dnn" in mape.index:
+            worst = float(mape.loc["dnn"].max())
+            out += [f"DNN worst MAPE on {test_set}: **{worst:.2f} %** (paper: at most "
+                    f"{PAPER['dnn_max_mape'][test_set]} %).", ""]
+    times = analysis.timings(runs).drop_duplicates("model", keep="last").set_index("model")[["fit_time_s", "predict_time_s", "predict_time_us_per_config"]]
+    out += ["Training and inference times (paper, DNN: ~1,000 s on a P100, 16 us per configuration):", "",
+            _markdown(times, 3), ""]
+    return out
+
+
+def _size_section(uri) -> list[str]:
+    runs = analysis.study_runs("training_size", uri)
+    if runs.empty:
+        return ["## Training-set size (paper §3.4)", "", "No `training_size` runs in this store yet.", ""]
+    out = ["## Training-set size (paper §3.4)", ""]
+    for test_set in ("test_1a", "test_1b"):
+        by_size = analysis.metric_by_train_points(runs, test_set, "mape")
+        best = smallest_size_within(by_size)
+        out += [f"DNN MAPE [%] on {test_set} by training points:", "", _markdown(by_size), "",
+                f"Smallest training set with MAPE <= 1 % on every output ({test_set}): "
+                f"**{best if best is not None else 'none of the sizes run'}** "
+                f"(paper: {PAPER['size_within_1_percent']:,}).", ""]
+    return out
+
+
+def _transfer_section(uri) -> list[str]:
+    runs = analysis.study_runs("transfer_learning", uri)
+    if runs.empty:
+        return ["## Outside the training range: test-data-2 (paper §3.5)", "",
+                "No `transfer_learning` runs in this store yet.", ""]
+    table = analysis.transfer_table(analysis.tidy_metrics(runs))
+    before = table.pivot(index="model", columns="output", values="before")
+    after = table.pivot(index="model", columns="output", values="after")
+    ranges = pd.DataFrame({
+        "ours before": [f"{before[c].min():.2f}-{before[c].max():.2f}" for c in before.columns],
+        "paper before": [f"{PAPER['transfer_before'].get(c, (math.nan,) * 2)[0]}-"
+                         f"{PAPER['transfer_before'].get(c, (math.nan,) * 2)[1]}" for c in before.columns],
+        "ours after": [f"{after[c].min():.2f}-{after[c].max():.2f}" for c in after.columns],
+        "paper after": [f"{PAPER['transfer_after'].get(c, (math.nan,) * 2)[0]}-"
+                        f"{PAPER['transfer_after'].get(c, (math.nan,) * 2)[1]}" for c in after.columns],
+    }, index=pd.Index(before.columns, name="output"))
+    return ["## Outside the training range: test-data-2 (paper §3.5)", "",
+            "MAPE [%] on the held-out cases of test-data-2, range over the methods run:", "", _markdown(ranges), "",
+            "Before adaptation (trained on train-data-1 only):", "", _markdown(before), "",
+            "After adaptation (DNN: HL0-HL2 frozen, HL3-HL5 retrained on 1,500 points; others: retrained on "
+            "train-data-1 + those points):", "", _markdown(after), "",
+            f"Worst MAPE after adaptation: **{float(after.max().max()):.2f} %** (paper: within "
+            f"{PAPER['transfer_after_max']} %).", ""]
+
+
+def results_markdown(tracking_uri: str | None = None) -> str:
+    """The results document: one section per study, ours beside the paper's numbers."""
+    uri = tracking_uri or analysis.tracking_uri_from_env()
+    lines = ["# MaLTESE study results beside the paper", "",
+             f"Read from MLflow (`{uri}`) by `experiments.report`; paper: Aithal & Balaprakash, MaLTESE.", ""]
+    lines += _methods_section(uri) + _size_section(uri) + _transfer_section(uri)
+    return "\n".join(lines) + "\n"
