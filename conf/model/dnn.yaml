@@ -11,3 +11,4 @@ num_threads: null        # torch threads while training; null = torch's default
 accelerator: cpu         # bit-identical reproducibility is promised on CPU
 random_state: ???        # filled at run time from the root seed (seed.model)
 verbose: false
+target_transform: none    # none (the paper: scale y) | log (scale ln y: squared error ~ relative error; beyond the paper)

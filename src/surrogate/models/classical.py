@@ -57,10 +57,11 @@ class ClassicalRegressor(ScaledRegressor):
     _takes_n_jobs: bool = False
     _quiet: dict = {}  # verbosity settings only (not hyperparameters), overridable through params
 
-    def __init__(self, params=None, random_state=None, n_jobs=None):
+    def __init__(self, params=None, random_state=None, n_jobs=None, target_transform="none"):
         self.params = params
         self.random_state = random_state
         self.n_jobs = n_jobs
+        self.target_transform = target_transform
 
     def make_base_estimator(self):
         """The unfitted per-output estimator: library defaults updated by ``params``."""

@@ -119,7 +119,7 @@ class DNNRegressor(ScaledRegressor):
 
     def __init__(self, hidden_layers=6, units=16, epochs=50, batch_size=16, learning_rate=1e-3,
                  backend="manual", batches_per_step=256, num_threads=None, accelerator="cpu",
-                 random_state=None, verbose=False):
+                 random_state=None, verbose=False, target_transform="none"):
         self.hidden_layers = hidden_layers
         self.units = units
         self.epochs = epochs
@@ -130,6 +130,7 @@ class DNNRegressor(ScaledRegressor):
         self.num_threads = num_threads
         self.accelerator = accelerator
         self.random_state = random_state
+        self.target_transform = target_transform
         self.verbose = verbose
 
     # -- parameter checks -------------------------------------------------------------------------
@@ -244,7 +245,8 @@ class DNNRegressor(ScaledRegressor):
             seq = _seed_sequence(random_state)
         for name, layer in zip(names, self.network_.layers()):
             layer.requires_grad_(name not in freeze)
-        losses, walls = self._train(self.network_, self.x_scaler_._forward(X), self.y_scaler_._forward(y2),
+        losses, walls = self._train(self.network_, self.x_scaler_._forward(X),
+                                    self.y_scaler_._forward(self._target_forward(y2)),
                                     epochs, batch_size, lr, _torch_generator(seq))
         self.frozen_layers_ = tuple(n for n in names if n in freeze)
         self.transfer_loss_curve_, self.transfer_epoch_wall_s_ = losses, walls
