@@ -11,6 +11,11 @@ of the absolute relative error per cycle; ``--json`` prints one JSON object inst
 Usage::
 
     python tools/epa_fuel_economy_report.py [--vehicle-file FILE] [--limit N] [--json] [--step-deg 5]
+    python tools/epa_fuel_economy_report.py --fuel diesel     # the diesel rows (vehicles_diesel.csv)
+
+``--fuel diesel`` compares the diesel vehicles (driven with the diesel engine, n-dodecane converted to diesel
+gallons, pmodes.drive docstring) with the same method; its bound is :data:`DIESEL_MEDIAN_BOUND` (15 %,
+issue 7) on the median absolute error per cycle.
 
 Fuel is the ECU's open-loop command (maps calibrated at the ECU's own crank-angle step), so fuel economy does
 not depend on the step of the per-second engine cycles; the report runs them coarse (5 deg, 2 elements) to be
@@ -33,9 +38,12 @@ import numpy as np
 CYCLES = (("udds", "derived_hot_udds_mpg_from_bags23"), ("hwfet", "epa_raw_hwfet_mpg"))
 MEDIAN_BOUND = 0.10
 P90_BOUND = 0.20
+DIESEL_MEDIAN_BOUND = 0.15
+VEHICLE_FILES = {"gasoline": "vehicles.csv", "diesel": "vehicles_diesel.csv"}
 
 
-def evaluate(vehicle_file=None, limit=None, step_deg=5.0, progress=None, n_slices=2, shift_mode="economy"):
+def evaluate(vehicle_file=None, limit=None, step_deg=5.0, progress=None, n_slices=2, shift_mode="economy",
+             fuel="gasoline"):
     """Run the comparison; returns (rows, summary) with rows of per-vehicle results."""
     from pmodes import drive
     from pmodes.vehicle import load_cycle, read_vehicles_csv
@@ -43,12 +51,12 @@ def evaluate(vehicle_file=None, limit=None, step_deg=5.0, progress=None, n_slice
     if vehicle_file is None:
         from importlib import resources
 
-        with resources.as_file(resources.files("pmodes").joinpath("data", "vehicles", "vehicles.csv")) as p:
+        with resources.as_file(resources.files("pmodes").joinpath("data", "vehicles", VEHICLE_FILES[fuel])) as p:
             vehicle_file = str(p)
     vehicles = read_vehicles_csv(vehicle_file)
     with open(vehicle_file, newline="", encoding="utf-8") as handle:
         raw = {r["vehicle_id"]: r for r in csv.DictReader(handle)}
-    chosen = [v for v in vehicles if v.road_load_source == "epa_coastdown" and v.fuel == "gasoline"]
+    chosen = [v for v in vehicles if v.road_load_source == "epa_coastdown" and v.fuel == fuel]
     if limit is not None and 0 < limit < len(chosen):
         idx = np.unique(np.linspace(0, len(chosen) - 1, limit).round().astype(int))
         chosen = [chosen[i] for i in idx]
@@ -93,6 +101,8 @@ def main(argv=None) -> int:
                         "cycles [deg] (fuel economy does not depend on it: fuel is the ECU's command)")
     parser.add_argument("--n-slices", type=int, default=2, help="burned-gas elements of the per-second cycles")
     parser.add_argument("--shift-mode", default="economy", help="shift schedule (economy, normal, sport)")
+    parser.add_argument("--fuel", default="gasoline", choices=tuple(VEHICLE_FILES),
+                        help="vehicle rows of this fuel (default file: the bundled file of that fuel)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     start = time.perf_counter()
@@ -109,17 +119,21 @@ def main(argv=None) -> int:
             print(f"{n:4d}/{total} " + "  ".join(cells), flush=True)
 
     rows, summary = evaluate(args.vehicle_file, args.limit, args.step_deg, progress, args.n_slices,
-                             args.shift_mode)
+                             args.shift_mode, args.fuel)
     elapsed = time.perf_counter() - start
-    ok = all(s["median_abs_error"] <= MEDIAN_BOUND and s["p90_abs_error"] <= P90_BOUND for s in summary.values())
+    if args.fuel == "diesel":
+        ok = all(s["median_abs_error"] <= DIESEL_MEDIAN_BOUND for s in summary.values())
+        bounds = f"median <= {100 * DIESEL_MEDIAN_BOUND:.0f} %"
+    else:
+        ok = all(s["median_abs_error"] <= MEDIAN_BOUND and s["p90_abs_error"] <= P90_BOUND for s in summary.values())
+        bounds = f"median <= {100 * MEDIAN_BOUND:.0f} %, p90 <= {100 * P90_BOUND:.0f} %"
     if args.json:
         print(json.dumps({"summary": summary, "rows": rows, "elapsed_s": elapsed, "within_bounds": ok}))
     else:
         for c, s in summary.items():
             print(f"{c}: {s['n_vehicles']} vehicles, median |error| {100 * s['median_abs_error']:.1f} %, "
                   f"p90 |error| {100 * s['p90_abs_error']:.1f} %, mean error {100 * s['mean_error']:+.1f} %")
-        print(f"bounds (median <= {100 * MEDIAN_BOUND:.0f} %, p90 <= {100 * P90_BOUND:.0f} %): "
-              f"{'met' if ok else 'NOT met'}; {elapsed:.0f} s")
+        print(f"bounds ({bounds}): {'met' if ok else 'NOT met'}; {elapsed:.0f} s")
     return 0
 
 

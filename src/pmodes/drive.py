@@ -41,6 +41,19 @@ Vehicle defaults of the drive model (:func:`drive_vehicle`)
     comparison showed a bias by transmission class (see the EPA report); they belong in
     ``pmodes.vehicle`` and are applied here only because that module is owned elsewhere.
 
+Diesel vehicles
+    A vehicle row whose ``fuel`` is ``diesel`` is driven with the diesel engine: the CI preset
+    (:data:`pmodes.engine.CI_2L_4CYL_CR`) scaled to the row's displacement and cylinders
+    (``ecu.engine_for(..., combustion="ci")``), always turbocharged, burning the n-dodecane surrogate
+    (:data:`pmodes.thermo.N_DODECANE`), with the diesel ECU (no throttle: the load is the fuel, boost by the
+    inlet-pressure map, injection-timing table; :mod:`pmodes.ecu`). The swept timing is
+    ``DriveSettings.injection_offset_deg`` (``spark_offset_deg`` must stay 0); the series carry
+    ``injection_timing_deg_btdc`` in place of ``spark_advance_deg_btdc`` (:func:`ml_input_columns`), plus
+    soot and the CI combustion outputs (:data:`DIESEL_OUTPUT_COLUMNS`). Fuel volumes are diesel litres at the
+    same fuel energy: V = m LHV_liquid,surrogate / LHV_diesel / rho_diesel with :data:`DIESEL_LHV_J_PER_KG` =
+    42.8 MJ/kg and :data:`DIESEL_DENSITY_KG_PER_L` = 0.837 kg/L (ultra-low-sulphur diesel, Argonne GREET
+    fuel specifications); mpg is miles per US gallon of diesel, as EPA reports diesel vehicles.
+
 Fuel economy
     The engine burns iso-octane (LHV 44.3 MJ/kg). The EPA test fuel is Tier 2 certification gasoline;
     volumes are gasoline litres at the same fuel energy: V = m_iso LHV_iso / LHV_gasoline / rho_gasoline with
@@ -58,7 +71,8 @@ import numpy as np
 
 from pmodes import ecu
 from pmodes.engine import simulate as engine_simulate
-from pmodes.thermo.fuel import ISO_OCTANE, Fuel
+from pmodes.engine.api import LIQUID_FUEL_PROPERTIES
+from pmodes.thermo.fuel import ISO_OCTANE, N_DODECANE, Fuel
 from pmodes.vehicle import (
     SHIFT_MODES,
     DriveCycle,
@@ -77,6 +91,9 @@ __all__ = [
     "drive_vehicle",
     "DEFAULT_VEHICLE_ID",
     "ML_INPUT_COLUMNS",
+    "DIESEL_ML_INPUT_COLUMNS",
+    "DEFAULT_DIESEL_VEHICLE_ID",
+    "ml_input_columns",
     "ML_TARGET_COLUMNS",
     "SERIES_COLUMNS",
     "energy_balance",
@@ -95,6 +112,9 @@ ML_INPUT_COLUMNS = (
     "inlet_pressure_pa",
     "air_flow_g_per_s",
 )
+#: The diesel's 10 ML inputs: the start of injection in place of the spark timing.
+DIESEL_ML_INPUT_COLUMNS = tuple("injection_timing_deg_btdc" if c == "spark_advance_deg_btdc" else c
+                                for c in ML_INPUT_COLUMNS)
 #: The paper's 5 ML targets; ``torque_nm`` is the gross indicated torque (positive whenever fuelled).
 ML_TARGET_COLUMNS = ("exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm")
 
@@ -108,8 +128,10 @@ ENGINE_OUTPUT_COLUMNS = (
     "hc_ppm_c1", "co2_percent", "no_g_per_s", "co_g_per_s", "hc_g_per_s", "co2_g_per_s",
     "peak_pressure_bar", "peak_pressure_angle_deg_atdc", "peak_burned_temperature_k", "peak_mean_temperature_k",
     "evo_temperature_k", "wall_heat_j", "wall_heat_fraction", "ca10_deg_atdc", "ca50_deg_atdc", "ca90_deg_atdc",
-    "burn_duration_deg",
+    "burn_duration_deg", "soot_g_per_s",
 )
+#: Engine-core outputs added to the series of diesel vehicles.
+DIESEL_OUTPUT_COLUMNS = ("ignition_delay_deg", "premixed_fraction", "injection_duration_deg")
 DRIVE_COLUMNS = (
     "time_s", "speed_mps", "gear", "rpm", "torque_demand_nm", "load_fraction", "throttle_or_boost_ratio",
     "inlet_temperature_k", "specific_humidity_kg_per_kg", "external_egr_fraction", "commanded_egr_fraction",
@@ -121,6 +143,11 @@ SERIES_COLUMNS = DRIVE_COLUMNS + ML_INPUT_COLUMNS + ML_TARGET_COLUMNS + ENGINE_O
 #: Default paper-protocol vehicle: 2022 Honda Civic 5-door, 2.0 L naturally aspirated I4, 6-speed manual
 #: (EPA test car list row; a C-segment car of 1,474 kg test weight with hot-UDDS and HWFET measurements).
 DEFAULT_VEHICLE_ID = "epa22_EN4T1M_c1_7a9e45"
+#: Default diesel vehicle: 2016 Audi A3 2.0 TDI (FASTSim row; 2.0 L four-cylinder turbodiesel, 112 kW, 6-speed
+#: automated manual), the passenger car of the bundled diesel rows.
+DEFAULT_DIESEL_VEHICLE_ID = "fastsim215_db08"
+DIESEL_DENSITY_KG_PER_L = 0.837
+DIESEL_LHV_J_PER_KG = 42.8e6
 DRIVELINE_EFFICIENCY_CURRENT = {"manual": 0.96, "automated_manual": 0.95, "automatic": 0.95, "cvt": 0.91}
 ACCESSORY_POWER_TEST_W = 400.0
 WALL_TAU_S = 30.0
@@ -144,7 +171,10 @@ class DriveSettings:
     Parameters
     ----------
     spark_offset_deg : float
-        Added to the ECU's base spark [deg, + = advance], in [-20, 20].
+        Added to the ECU's base spark [deg, + = advance], in [-20, 20] (gasoline vehicles; 0 for diesel).
+    injection_offset_deg : float
+        Added to the diesel ECU's start of injection [deg, + = earlier], in [-20, 20] (diesel vehicles; 0
+        for gasoline).
     gear_ratio_scale : float
         Multiplies every gear ratio (engine speed) [-], in [0.5, 2].
     ambient_temperature_k : float
@@ -154,7 +184,8 @@ class DriveSettings:
     internal_egr_fraction : float
         Residual (internal EGR) mass fraction at the engine [-], in [0, 0.4] (valve timing).
     compression_ratio : float or None
-        Compression ratio (None: the engine's calibrated value), in [6, 16].
+        Compression ratio (None: the engine's calibrated value), in [6, 22] (spark ignition 6-16 in practice,
+        diesel 14-20).
     ambient_pressure_pa : float
         Ambient pressure [Pa], in [50,000, 110,000].
     shift_mode : str
@@ -173,6 +204,7 @@ class DriveSettings:
     """
 
     spark_offset_deg: float = 0.0
+    injection_offset_deg: float = 0.0
     gear_ratio_scale: float = 1.0
     ambient_temperature_k: float = 298.15
     relative_humidity: float = 0.5
@@ -188,12 +220,13 @@ class DriveSettings:
 
     def __post_init__(self):
         _check_range("spark_offset_deg", self.spark_offset_deg, -20.0, 20.0)
+        _check_range("injection_offset_deg", self.injection_offset_deg, -20.0, 20.0)
         _check_range("gear_ratio_scale", self.gear_ratio_scale, 0.5, 2.0)
         _check_range("ambient_temperature_k", self.ambient_temperature_k, 230.0, 330.0)
         _check_range("relative_humidity", self.relative_humidity, 0.0, 1.0)
         _check_range("internal_egr_fraction", self.internal_egr_fraction, 0.0, 0.4)
         if self.compression_ratio is not None:
-            _check_range("compression_ratio", self.compression_ratio, 6.0, 16.0)
+            _check_range("compression_ratio", self.compression_ratio, 6.0, 22.0)
         _check_range("ambient_pressure_pa", self.ambient_pressure_pa, 50.0e3, 110.0e3)
         if self.shift_mode not in SHIFT_MODES:
             raise ValueError(f"DriveSettings.shift_mode = {self.shift_mode!r} is not allowed: expected one of "
@@ -230,9 +263,24 @@ class DriveResult:
         return int(self.series["time_s"].size)
 
 
-def default_vehicle() -> Vehicle:
-    """The paper-protocol vehicle (:data:`DEFAULT_VEHICLE_ID`, a 2.0 L NA four-cylinder C-segment car)."""
+def default_vehicle(fuel: str = "gasoline") -> Vehicle:
+    """The paper-protocol vehicle (:data:`DEFAULT_VEHICLE_ID`, a 2.0 L NA four-cylinder C-segment car), or
+    with ``fuel="diesel"`` the default diesel vehicle (:data:`DEFAULT_DIESEL_VEHICLE_ID`)."""
+    if fuel == "diesel":
+        return load_vehicle(DEFAULT_DIESEL_VEHICLE_ID)
+    if fuel != "gasoline":
+        raise ValueError(f"fuel = {fuel!r} is not allowed: expected 'gasoline' or 'diesel'")
     return load_vehicle(DEFAULT_VEHICLE_ID)
+
+
+def ml_input_columns(combustion: str = "si") -> tuple:
+    """The 10 ML input columns of a series: :data:`ML_INPUT_COLUMNS` (SI) or :data:`DIESEL_ML_INPUT_COLUMNS`."""
+    return DIESEL_ML_INPUT_COLUMNS if combustion == "ci" else ML_INPUT_COLUMNS
+
+
+def vehicle_fuel(vehicle: Vehicle) -> Fuel:
+    """The engine fuel of a vehicle row: iso-octane (gasoline) or the n-dodecane diesel surrogate."""
+    return N_DODECANE if vehicle.fuel == "diesel" else ISO_OCTANE
 
 
 def drive_vehicle(vehicle: Vehicle) -> Vehicle:
@@ -250,10 +298,12 @@ def drive_vehicle(vehicle: Vehicle) -> Vehicle:
 
 
 def _engine_and_maps(vehicle: Vehicle, fuel: Fuel):
-    if vehicle.fuel != "gasoline":
-        raise ValueError(f"vehicle {vehicle.vehicle_id!r}: field 'fuel' = {vehicle.fuel!r}: only gasoline (SI) "
-                         "vehicles are supported by the drive-cycle model so far")
-    engine = ecu.engine_for(vehicle.engine_displacement_l, vehicle.engine_cylinders, vehicle.is_turbocharged)
+    if vehicle.fuel not in ("gasoline", "diesel"):
+        raise ValueError(f"vehicle {vehicle.vehicle_id!r}: field 'fuel' = {vehicle.fuel!r}: expected gasoline (SI) "
+                         "or diesel (CI)")
+    combustion = "ci" if vehicle.fuel == "diesel" else "si"
+    engine = ecu.engine_for(vehicle.engine_displacement_l, vehicle.engine_cylinders, vehicle.is_turbocharged,
+                            combustion)
     maps = ecu.calibrate(engine, fuel, vehicle.is_turbocharged,
                          vehicle.engine_max_power_kw if vehicle.is_turbocharged else None)
     return engine, maps
@@ -271,7 +321,7 @@ def _lag(target, initial, tau_s):
 
 
 def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | None = None, *,
-             fuel: Fuel = ISO_OCTANE, step_deg: float = 1.0, n_slices: int = 4,
+             fuel: Fuel | None = None, step_deg: float = 1.0, n_slices: int = 4,
              state_passes: int = 1) -> DriveResult:
     """Simulate a drive cycle (or an engine dyno trace) second by second.
 
@@ -285,8 +335,9 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         Default :func:`default_vehicle`.
     settings : DriveSettings, optional
         Default ``DriveSettings()`` (nominal conditions).
-    fuel : Fuel
-        Fuel of the engine (iso-octane for gasoline).
+    fuel : Fuel, optional
+        Fuel of the engine; default :func:`vehicle_fuel` (iso-octane for gasoline rows, n-dodecane for diesel
+        rows, which are driven with the diesel engine).
     step_deg : float
         Crank-angle step of the engine core [deg].
     n_slices : int
@@ -306,7 +357,15 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         raise TypeError(f"settings must be a DriveSettings, got {type(settings).__name__}")
     if state_passes not in (1, 2):
         raise ValueError(f"state_passes = {state_passes!r} is not allowed: expected 1 or 2")
+    fuel = vehicle_fuel(vehicle) if fuel is None else fuel
     engine, maps = _engine_and_maps(vehicle, fuel)
+    ci = engine.combustion == "ci"
+    if ci and settings.spark_offset_deg != 0.0:
+        raise ValueError(f"DriveSettings.spark_offset_deg = {settings.spark_offset_deg!r} is not allowed for the "
+                         f"diesel vehicle {vehicle.vehicle_id!r}: use injection_offset_deg")
+    if not ci and settings.injection_offset_deg != 0.0:
+        raise ValueError(f"DriveSettings.injection_offset_deg = {settings.injection_offset_deg!r} is not allowed "
+                         f"for the gasoline vehicle {vehicle.vehicle_id!r}: use spark_offset_deg")
     p_amb = settings.ambient_pressure_pa
     amb_scale = p_amb / ecu.NOMINAL.ambient_pressure_pa
     afr_s = fuel.stoichiometric_afr()
@@ -366,9 +425,14 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         load_des = maps.load_for_torque(rpm, demand)
         p_des = maps.lookup("inlet_pressure_pa", rpm, load_des)
         p_max = maps.max_inlet_pressure(rpm) * amb_scale
-        p_in = np.clip(p_des, np.minimum(ecu.MIN_INLET_PRESSURE_PA, p_max), p_max)
-        p_in = np.where(cutoff, np.minimum(ecu.MIN_INLET_PRESSURE_PA, p_max), p_in)
-        load = maps.load_for_inlet_pressure(rpm, p_in)
+        if ci:
+            # unthrottled: the load is the fuel; the boost follows the load, limited by the ambient pressure
+            load = np.where(cutoff, 0.0, load_des)
+            p_in = np.minimum(maps.lookup("inlet_pressure_pa", rpm, load) * amb_scale, p_max)
+        else:
+            p_in = np.clip(p_des, np.minimum(ecu.MIN_INLET_PRESSURE_PA, p_max), p_max)
+            p_in = np.where(cutoff, np.minimum(ecu.MIN_INLET_PRESSURE_PA, p_max), p_in)
+            load = maps.load_for_inlet_pressure(rpm, p_in)
         fuel_flow_cmd = None
 
     rpm = rpm * settings.rpm_scale  # dataset transform (test-data-2); 1 in the paper protocol
@@ -376,7 +440,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     # ---- ECU actuators and the actual charge
     nom = ecu.NOMINAL
     turbo = maps.turbocharged
-    egr = ecu.external_egr(load, settings.internal_egr_fraction)
+    egr = ecu.external_egr(load, settings.internal_egr_fraction, engine.combustion)
     residual = np.full(n, settings.internal_egr_fraction) + egr
     t_in = ecu.charge_temperature_k(settings.ambient_temperature_k, p_in, p_amb, turbo)
     x_v = float(ecu.water_mole_fraction(settings.ambient_temperature_k, settings.relative_humidity, p_amb))
@@ -393,7 +457,14 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         afr = np.asarray(cycle.air_fuel_ratio[:n], dtype=float)
         air_cyc = np.where(fuel_cyc > 0.0, fuel_cyc * afr, air_cyc)
     fuel_cyc = fuel_cyc * (settings.fuel_flow_scale / settings.rpm_scale)  # fuel flow in g/s x fuel_flow_scale
-    spark = np.clip(maps.lookup("spark_advance_deg_btdc", rpm, load) + settings.spark_offset_deg, -30.0, 70.0)
+    if ci:
+        timing_name = "injection_timing_deg_btdc"
+        low, high = ecu.CI_TIMING_LIMITS_DEG
+        spark = np.clip(maps.lookup("spark_advance_deg_btdc", rpm, load) + settings.injection_offset_deg,
+                        low - 10.0, high + 15.0)
+    else:
+        timing_name = "spark_advance_deg_btdc"
+        spark = np.clip(maps.lookup("spark_advance_deg_btdc", rpm, load) + settings.spark_offset_deg, -30.0, 70.0)
     compression_ratio = engine.compression_ratio if settings.compression_ratio is None else settings.compression_ratio
 
     # ---- state carried from second to second
@@ -405,7 +476,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     def run(t_residual):
         return engine_simulate(rpm, air_cyc, fuel_cyc, specific_humidity_kg_per_kg=omega,
                                internal_egr_fraction=residual, inlet_pressure_pa=p_in, inlet_temperature_k=t_in,
-                               spark_advance_deg_btdc=spark, compression_ratio=compression_ratio,
+                               **{timing_name: spark}, compression_ratio=compression_ratio,
                                wall_temperature_k=t_wall, residual_temperature_k=t_residual,
                                ambient_pressure_pa=p_amb, engine=engine, fuel=fuel, step_deg=step_deg,
                                n_slices=n_slices)
@@ -442,7 +513,7 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         "relative_humidity": np.full(n, float(settings.relative_humidity)),
         "internal_egr_fraction": np.full(n, float(settings.internal_egr_fraction)),
         "compression_ratio": np.full(n, float(compression_ratio)),
-        "spark_advance_deg_btdc": spark,
+        timing_name: spark,
         "gear_ratio": np.asarray(gear_ratio, dtype=float),
         "fuel_flow_g_per_s": fuel_flow,
         "air_fuel_ratio": afr_actual,
@@ -455,18 +526,26 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         "co_ppm": out["co_ppm"],
         "torque_nm": out["gross_indicated_torque_nm"],
     }
-    for name in ENGINE_OUTPUT_COLUMNS:
+    for name in ENGINE_OUTPUT_COLUMNS + (DIESEL_OUTPUT_COLUMNS if ci else ()):
         series[name] = out[name]
-    totals = _totals(series, cycle, driveline, fuel)
+    totals = _totals(series, cycle, driveline, fuel, ci)
     return DriveResult(series=series, totals=totals, settings=settings, vehicle=vehicle,
                        cycle_name=getattr(cycle, "name", ""), maps=maps, driveline=driveline, cycle=cycle)
 
 
-def _totals(series, cycle, driveline, fuel: Fuel) -> dict:
+def fuel_litres(fuel_kg: float, fuel: Fuel, ci: bool = False) -> float:
+    """Litres of the test fuel at the same fuel energy (module docstring: gasoline, or diesel for CI)."""
+    if ci:
+        latent = LIQUID_FUEL_PROPERTIES.get(fuel.name, (0.0, 0.0))[1]
+        return fuel_kg * (fuel.lhv_J_per_kg - latent) / DIESEL_LHV_J_PER_KG / DIESEL_DENSITY_KG_PER_L
+    return fuel_kg * fuel.lhv_J_per_kg / GASOLINE_LHV_J_PER_KG / GASOLINE_DENSITY_KG_PER_L
+
+
+def _totals(series, cycle, driveline, fuel: Fuel, ci: bool = False) -> dict:
     dt = 1.0
     fuel_kg = float(np.sum(series["fuel_flow_g_per_s"]) * dt * 1e-3)
     distance_km = cycle.distance_km if isinstance(cycle, DriveCycle) else 0.0
-    litres = fuel_kg * fuel.lhv_J_per_kg / GASOLINE_LHV_J_PER_KG / GASOLINE_DENSITY_KG_PER_L
+    litres = fuel_litres(fuel_kg, fuel, ci)
     omega = series["rpm"] * math.pi / 30.0
     brake_j = float(np.sum(np.maximum(series["brake_torque_nm"], 0.0) * omega) * dt)
     totals = {
@@ -484,7 +563,7 @@ def _totals(series, cycle, driveline, fuel: Fuel) -> dict:
         "fuel_cutoff_s": float(np.sum(series["fuel_cutoff"])),
         "n_shifts": float(np.sum(np.diff(series["gear"][series["gear"] > 0]) != 0)) if series["gear"].size else 0.0,
     }
-    for species in ("co2", "no", "co", "hc"):
+    for species in ("co2", "no", "co", "hc", "soot"):
         grams = float(np.sum(series[f"{species}_g_per_s"]) * dt)
         totals[f"{species}_g"] = grams
         totals[f"{species}_g_per_km"] = grams / distance_km if distance_km > 0 else math.nan

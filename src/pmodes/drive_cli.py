@@ -20,7 +20,7 @@ import math
 import sys
 
 SUMMARY_KEYS = ("distance_km", "fuel_kg", "fuel_l_per_100km", "mpg", "co2_g_per_km", "no_g_per_km", "co_g_per_km",
-                "hc_g_per_km", "duration_s", "torque_limited_s", "fuel_cutoff_s")
+                "hc_g_per_km", "soot_g_per_km", "duration_s", "torque_limited_s", "fuel_cutoff_s")
 
 
 def add_parser(subparsers) -> None:
@@ -36,7 +36,11 @@ def add_parser(subparsers) -> None:
                    "default the bundled vehicles")
     p.add_argument("--vehicle-id", action="append", metavar="ID",
                    help="vehicle id (repeatable; default: all rows of --vehicle-file, else the default vehicle)")
-    p.add_argument("--spark-offset-deg", type=float, default=0.0, help="spark offset from the ECU map [deg]")
+    p.add_argument("--spark-offset-deg", type=float, default=0.0, help="spark offset from the ECU map [deg] "
+                   "(gasoline vehicles)")
+    p.add_argument("--injection-offset-deg", type=float, default=0.0, help="start-of-injection offset from the "
+                   "diesel ECU map [deg, + = earlier] (diesel vehicles: a row whose fuel is diesel is driven with "
+                   "the diesel engine)")
     p.add_argument("--gear-ratio-scale", type=float, default=1.0, help="scale of every gear ratio [-]")
     p.add_argument("--ambient-temperature-k", type=float, default=298.15, help="ambient temperature [K]")
     p.add_argument("--relative-humidity", type=float, default=0.5, help="relative humidity [-]")
@@ -117,7 +121,7 @@ def _run(args) -> int:
     from pmodes.vehicle import load_cycle, load_vehicles, read_cycle_csv, read_dyno_trace_csv, read_vehicles_csv
 
     settings = drive.DriveSettings(
-        spark_offset_deg=args.spark_offset_deg, gear_ratio_scale=args.gear_ratio_scale,
+        spark_offset_deg=args.spark_offset_deg, injection_offset_deg=args.injection_offset_deg, gear_ratio_scale=args.gear_ratio_scale,
         ambient_temperature_k=args.ambient_temperature_k, relative_humidity=args.relative_humidity,
         internal_egr_fraction=args.internal_egr_fraction, compression_ratio=args.compression_ratio,
         ambient_pressure_pa=args.ambient_pressure_pa, shift_mode=args.shift_mode,

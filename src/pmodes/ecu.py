@@ -58,6 +58,19 @@ Torque inversion
     them along u (rows are monotone in u); demands below the row minimum give u = 0 (closed throttle,
     still fuelled), above the maximum u = 1 (full load, torque-limited).
 
+Diesel (compression ignition, ``engine.combustion == "ci"``)
+    No throttle: the inlet pressure runs from :data:`CI_MIN_INLET_PRESSURE_RATIO` x ambient at u = 0 (air
+    filter and intercooler loss) to the boost map's p_max(N) at u = 1 (boost rises with load, as a
+    variable-geometry turbocharger is scheduled). Load is set by the fuel: phi rises linearly from
+    :data:`CI_MIN_PHI` at u = 0 (idle-like minimum fuelling, still fuelled) to the smoke limit
+    :data:`CI_SMOKE_LIMIT_PHI` at u = 1 (full-load smoke limit of a current diesel, lambda ~ 1.3-1.4). The
+    injection timing table (start of injection, deg BTDC) puts the 50 % burn point at
+    :data:`CI_CA50_DEG_ATDC`, found by the same secant steps as the SI spark (the start of combustion follows
+    the Hardenberg-Hase delay); it is stored in ``EcuMaps.spark_advance_deg_btdc`` (the base timing of either
+    engine; :attr:`EcuMaps.injection_timing_deg_btdc` names it). No EGR map (an engine without external EGR);
+    the swept internal EGR still dilutes the charge. Friction: Chen-Flynn in the engine core
+    (:mod:`pmodes.engine.friction`, constants for current engines, ``friction_factor`` 1).
+
 Cache
     :func:`calibrate` is an ``functools.lru_cache`` keyed by the hashable (engine geometry, fuel, turbo,
     target power, step) tuple. Optionally (default on; ``PMODES_ECU_DISK_CACHE=0`` turns it off) the maps
@@ -120,6 +133,20 @@ NA_COMPRESSION_RATIO = 12.0
 TURBO_COMPRESSION_RATIO = 10.0
 CALIBRATION_STEP_DEG = 2.0
 SPARK_LIMITS_DEG = (-10.0, 55.0)
+# Diesel ECU (module docstring, "Diesel").
+CI_MIN_PHI = 0.08
+CI_SMOKE_LIMIT_PHI = 0.75
+CI_CA50_DEG_ATDC = 10.0
+CI_TIMING_LIMITS_DEG = (-10.0, 25.0)
+CI_MIN_INLET_PRESSURE_RATIO = 0.97
+CI_FRICTION_FACTOR = 1.0
+# Diesel speed grid: to 5,000 rpm (a passenger-car diesel is rated at ~4,000 rpm, red line ~4,500-5,000).
+CI_RPM_GRID = np.array([600.0, 800.0, 1000.0, 1250.0, 1500.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0, 4500.0,
+                        5000.0])
+
+
+def _rpm_grid(engine):
+    return CI_RPM_GRID if engine.combustion == "ci" else RPM_GRID
 
 
 @dataclass(frozen=True)
@@ -185,16 +212,22 @@ def friction_mep_pa(rpm):
     return FRICTION_FACTOR * barnes_moss_fmep_pa(rpm)
 
 
-def target_phi(load):
-    """Equivalence-ratio target vs normalised load u (stoichiometric, enrichment near full load)."""
+def target_phi(load, combustion="si"):
+    """Equivalence-ratio target vs normalised load u (SI: stoichiometric, enrichment near full load; CI: the
+    load is the fuel, CI_MIN_PHI at u = 0 to the smoke limit CI_SMOKE_LIMIT_PHI at u = 1)."""
     u = np.asarray(load, dtype=float)
+    if combustion == "ci":
+        return CI_MIN_PHI + (CI_SMOKE_LIMIT_PHI - CI_MIN_PHI) * np.clip(u, 0.0, 1.0)
     ramp = np.clip((u - ENRICHMENT_START_LOAD) / (1.0 - ENRICHMENT_START_LOAD), 0.0, 1.0)
     return 1.0 + (FULL_LOAD_PHI - 1.0) * ramp
 
 
-def external_egr(load, internal_egr_fraction=None):
-    """ECU EGR map: EXTERNAL_EGR_MAX 4u(1-u), reduced so that internal + ECU EGR <= MAX_TOTAL_DILUTION."""
+def external_egr(load, internal_egr_fraction=None, combustion="si"):
+    """ECU EGR map: EXTERNAL_EGR_MAX 4u(1-u), reduced so that internal + ECU EGR <= MAX_TOTAL_DILUTION (SI);
+    none for the diesel (CI)."""
     u = np.asarray(load, dtype=float)
+    if combustion == "ci":
+        return np.zeros_like(u)
     hump = EXTERNAL_EGR_MAX * np.clip(4.0 * u * (1.0 - u), 0.0, 1.0)
     x_int = NOMINAL.internal_egr_fraction if internal_egr_fraction is None else internal_egr_fraction
     return np.minimum(hump, np.maximum(MAX_TOTAL_DILUTION - x_int, 0.0))
@@ -223,6 +256,8 @@ class EcuMaps:
     boost_pressure_ratio_max : PR_max of the boost map (1.0 for NA)
     turbocharged : bool
     engine : EngineGeometry (compression ratio as calibrated)
+    min_inlet_pressure_pa : p_in at u = 0 [Pa] (SI: closed throttle; CI: unthrottled)
+    combustion : "si" or "ci" (the engine's)
     """
 
     rpm_grid: np.ndarray
@@ -239,6 +274,13 @@ class EcuMaps:
     boost_pressure_ratio_max: float
     turbocharged: bool
     engine: EngineGeometry
+    min_inlet_pressure_pa: float = MIN_INLET_PRESSURE_PA
+    combustion: str = "si"
+
+    @property
+    def injection_timing_deg_btdc(self):
+        """CI: the start-of-injection table [deg BTDC] (the same array as ``spark_advance_deg_btdc``)."""
+        return self.spark_advance_deg_btdc
 
     def full_load_torque_nm(self, rpm):
         """Nominal full-load brake torque [N m] vs engine speed (for gear selection)."""
@@ -281,13 +323,18 @@ class EcuMaps:
     def inlet_pressure_for_load(self, rpm, load, ambient_pressure_pa=NOMINAL.ambient_pressure_pa):
         """p_in = p_min + u (p_max(N) p_amb/p_amb,nom - p_min) [Pa]."""
         p_max = self.max_inlet_pressure(rpm) * (ambient_pressure_pa / NOMINAL.ambient_pressure_pa)
-        p_min = np.minimum(MIN_INLET_PRESSURE_PA, p_max)
+        p_min = np.minimum(self._min_inlet_pressure(ambient_pressure_pa), p_max)
         return p_min + np.clip(load, 0.0, 1.0) * (p_max - p_min)
+
+    def _min_inlet_pressure(self, ambient_pressure_pa):
+        if self.combustion == "ci":  # unthrottled: follows the ambient pressure
+            return self.min_inlet_pressure_pa * (ambient_pressure_pa / NOMINAL.ambient_pressure_pa)
+        return MIN_INLET_PRESSURE_PA
 
     def load_for_inlet_pressure(self, rpm, inlet_pressure_pa, ambient_pressure_pa=NOMINAL.ambient_pressure_pa):
         """Inverse of :meth:`inlet_pressure_for_load` (clipped to [0, 1])."""
         p_max = self.max_inlet_pressure(rpm) * (ambient_pressure_pa / NOMINAL.ambient_pressure_pa)
-        p_min = np.minimum(MIN_INLET_PRESSURE_PA, p_max)
+        p_min = np.minimum(self._min_inlet_pressure(ambient_pressure_pa), p_max)
         return np.clip((np.asarray(inlet_pressure_pa, dtype=float) - p_min) / (p_max - p_min), 0.0, 1.0)
 
     def to_arrays(self) -> dict:
@@ -296,15 +343,24 @@ class EcuMaps:
                  "fuel_flow_g_per_s", "exhaust_temperature_k")
         out = {n: getattr(self, n) for n in names}
         out["boost_pressure_ratio_max"] = np.array(self.boost_pressure_ratio_max)
+        out["min_inlet_pressure_pa"] = np.array(self.min_inlet_pressure_pa)
         return out
 
 
-def engine_for(displacement_l: float, n_cylinders: int, turbocharged: bool) -> EngineGeometry:
+def engine_for(displacement_l: float, n_cylinders: int, turbocharged: bool, combustion: str = "si") -> EngineGeometry:
     """The SI preset scaled to a displacement and cylinder count, with the compression ratio of a current
-    engine of that kind (NA_COMPRESSION_RATIO or TURBO_COMPRESSION_RATIO)."""
+    engine of that kind (NA_COMPRESSION_RATIO or TURBO_COMPRESSION_RATIO); with ``combustion="ci"`` the
+    diesel preset (:data:`pmodes.engine.CI_2L_4CYL_CR`, its compression ratio) scaled the same way."""
     from dataclasses import replace
 
-    from pmodes.engine import SI_2L_4CYL_PFI
+    from pmodes.engine import CI_2L_4CYL_CR, SI_2L_4CYL_PFI
+
+    if combustion == "ci":
+        engine = replace(CI_2L_4CYL_CR.scaled(float(displacement_l), int(n_cylinders)),
+                         friction_factor=CI_FRICTION_FACTOR)
+        return replace(engine, name=engine.name + "-turbo") if turbocharged else engine
+    if combustion != "si":
+        raise ValueError(f"combustion = {combustion!r} is not allowed: expected 'si' or 'ci'")
 
     engine = replace(SI_2L_4CYL_PFI.scaled(float(displacement_l), int(n_cylinders)), friction_factor=FRICTION_FACTOR)
     if turbocharged:
@@ -316,10 +372,10 @@ def _nominal_inputs(engine, fuel, rpm, p_in, load, turbocharged):
     nom = NOMINAL
     t_in = charge_temperature_k(nom.ambient_temperature_k, p_in, nom.ambient_pressure_pa, turbocharged)
     x_v = water_mole_fraction(nom.ambient_temperature_k, nom.relative_humidity, nom.ambient_pressure_pa)
-    egr = external_egr(load)
+    egr = external_egr(load, combustion=engine.combustion)
     residual = nom.internal_egr_fraction + egr
     air = trapped_air_mass_kg(engine, p_in, t_in, x_v, residual)
-    phi = target_phi(load)
+    phi = target_phi(load, engine.combustion)
     fuel_mass = phi * air / fuel.stoichiometric_afr()
     omega = specific_humidity_kg_per_kg(nom.ambient_temperature_k, nom.relative_humidity, nom.ambient_pressure_pa)
     return dict(rpm=rpm, air_mass_kg=air, fuel_mass_kg=fuel_mass, specific_humidity_kg_per_kg=omega,
@@ -331,18 +387,24 @@ def _nominal_inputs(engine, fuel, rpm, p_in, load, turbocharged):
 def _mbt_run(engine, fuel, rpm, p_in, load, turbocharged, step_deg, iterations=3):
     """Run the grid points with the spark moved to CA50 = MBT target (secant on CA50, 1:1 start)."""
     inputs, phi, egr = _nominal_inputs(engine, fuel, rpm, p_in, load, turbocharged)
-    spark = np.full(rpm.shape, 25.0) + 10.0 * (1.0 - load) + 4.0 * (rpm / 6000.0)
+    ci = engine.combustion == "ci"
+    if ci:  # start of injection, deg BTDC, towards CA50 = CI_CA50_DEG_ATDC
+        spark = np.full(rpm.shape, 4.0) + 6.0 * (rpm / 4000.0)
+        target, limits, timing_name = CI_CA50_DEG_ATDC, CI_TIMING_LIMITS_DEG, "injection_timing_deg_btdc"
+    else:
+        spark = np.full(rpm.shape, 25.0) + 10.0 * (1.0 - load) + 4.0 * (rpm / 6000.0)
+        target, limits, timing_name = MBT_CA50_DEG_ATDC, SPARK_LIMITS_DEG, "spark_advance_deg_btdc"
     t_res = np.full(rpm.shape, NOMINAL.residual_temperature_k)
     out = None
     for _ in range(iterations + 1):
-        out = engine_simulate(**inputs, spark_advance_deg_btdc=spark, residual_temperature_k=t_res,
+        out = engine_simulate(**inputs, **{timing_name: spark}, residual_temperature_k=t_res,
                               engine=engine, fuel=fuel, step_deg=step_deg)
         # residual temperature: the point's own exhaust temperature (steady state), clipped to the core's range
         t_res = np.clip(out["exhaust_temperature_k"], 400.0, 1500.0)
-        error = out["ca50_deg_atdc"] - MBT_CA50_DEG_ATDC
-        spark = np.clip(spark + np.nan_to_num(error), *SPARK_LIMITS_DEG)
-    # final run with the last spark (so the stored outputs belong to the stored spark)
-    out = engine_simulate(**inputs, spark_advance_deg_btdc=spark, residual_temperature_k=t_res,
+        error = out["ca50_deg_atdc"] - target
+        spark = np.clip(spark + np.nan_to_num(error), *limits)
+    # final run with the last timing (so the stored outputs belong to the stored timing)
+    out = engine_simulate(**inputs, **{timing_name: spark}, residual_temperature_k=t_res,
                           engine=engine, fuel=fuel, step_deg=step_deg)
     return out, spark, phi, egr
 
@@ -373,8 +435,10 @@ def _load_cached(path: Path, engine: EngineGeometry, turbocharged: bool) -> EcuM
     except (OSError, ValueError, KeyError, EOFError):
         return None
     pr = float(arrays.pop("boost_pressure_ratio_max"))
+    p_min = float(arrays.pop("min_inlet_pressure_pa", MIN_INLET_PRESSURE_PA))
     try:
-        return EcuMaps(**arrays, boost_pressure_ratio_max=pr, turbocharged=turbocharged, engine=engine)
+        return EcuMaps(**arrays, boost_pressure_ratio_max=pr, turbocharged=turbocharged, engine=engine,
+                       min_inlet_pressure_pa=p_min, combustion=engine.combustion)
     except TypeError:
         return None
 
@@ -412,33 +476,37 @@ def calibrate(engine: EngineGeometry, fuel: Fuel = ISO_OCTANE, turbocharged: boo
     EcuMaps
     """
     key = (engine, fuel.name, bool(turbocharged), None if target_power_kw is None else round(float(target_power_kw), 3),
-           float(step_deg), tuple(RPM_GRID), tuple(LOAD_GRID))
+           float(step_deg), tuple(_rpm_grid(engine)), tuple(LOAD_GRID))
     path = _disk_cache_path(key)
     if path is not None and path.exists():
         cached = _load_cached(path, engine, bool(turbocharged))
         if cached is not None:
             return cached
     p_amb = NOMINAL.ambient_pressure_pa
+    rpm_grid = _rpm_grid(engine)
     pr_max = 1.0
     if turbocharged:
         pr_max = _size_boost(engine, fuel, target_power_kw, step_deg)
-    p_max_rpm = p_amb * (boost_ratio(RPM_GRID, pr_max) if turbocharged else np.full(RPM_GRID.size, WOT_PRESSURE_RATIO))
-    rpm2, load2 = np.meshgrid(RPM_GRID, LOAD_GRID, indexing="ij")
+    p_max_rpm = p_amb * (boost_ratio(rpm_grid, pr_max) if turbocharged else np.full(rpm_grid.size, WOT_PRESSURE_RATIO))
+    p_min = CI_MIN_INLET_PRESSURE_RATIO * p_amb if engine.combustion == "ci" else MIN_INLET_PRESSURE_PA
+    p_max_rpm = np.maximum(p_max_rpm, p_min)
+    rpm2, load2 = np.meshgrid(rpm_grid, LOAD_GRID, indexing="ij")
     p_max2 = np.repeat(p_max_rpm[:, None], LOAD_GRID.size, axis=1)
-    p_in2 = MIN_INLET_PRESSURE_PA + load2 * (p_max2 - MIN_INLET_PRESSURE_PA)
+    p_in2 = p_min + load2 * (p_max2 - p_min)
     out, spark, phi, egr = _mbt_run(engine, fuel, rpm2.ravel(), p_in2.ravel(), load2.ravel(), turbocharged, step_deg)
     shape = rpm2.shape
     brake = out["brake_torque_nm"].reshape(shape)
     # the inversion needs rows strictly increasing in load (they are physically; guard against noise)
     brake = np.maximum.accumulate(brake + 1e-9 * np.arange(LOAD_GRID.size)[None, :], axis=1)
     maps = EcuMaps(
-        rpm_grid=RPM_GRID.copy(), load_grid=LOAD_GRID.copy(), max_inlet_pressure_pa=p_max_rpm,
+        rpm_grid=rpm_grid.copy(), load_grid=LOAD_GRID.copy(), max_inlet_pressure_pa=p_max_rpm,
         inlet_pressure_pa=p_in2, spark_advance_deg_btdc=spark.reshape(shape), phi=phi.reshape(shape),
         external_egr_fraction=egr.reshape(shape), brake_torque_nm=brake,
         gross_indicated_torque_nm=out["gross_indicated_torque_nm"].reshape(shape),
         fuel_flow_g_per_s=out["fuel_flow_g_per_s"].reshape(shape),
         exhaust_temperature_k=out["exhaust_temperature_k"].reshape(shape),
         boost_pressure_ratio_max=float(pr_max), turbocharged=bool(turbocharged), engine=engine,
+        min_inlet_pressure_pa=float(p_min), combustion=engine.combustion,
     )
     if path is not None:
         _store_cached(path, maps)

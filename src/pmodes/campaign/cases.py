@@ -93,7 +93,9 @@ class CaseOptions:
         the worker warm-up (a few seconds compile the kernels) and by smoke runs; it is part of the stored
         configuration, so shards of different durations never mix.
     vehicle_id : str or None
-        Bundled vehicle (:func:`pmodes.vehicle.load_vehicle`); None: ``pmodes.drive.default_vehicle()``.
+        Bundled vehicle (:func:`pmodes.vehicle.load_vehicle`); None: ``pmodes.drive.default_vehicle()``, or
+        for a diesel campaign (``engine = "diesel"`` in the campaign configuration) the default diesel vehicle
+        ``pmodes.drive.default_vehicle("diesel")``. Its fuel must match the campaign's engine.
     """
 
     duration_s: int | None = None
@@ -154,12 +156,16 @@ def simulate_case(case, options: CaseOptions | None = None) -> dict[str, np.ndar
 
     options = options or CaseOptions()
     cycle = commute_cycle(case.commute, options.duration_s)
+    fuel = "diesel" if getattr(case, "engine", "si") == "diesel" else "gasoline"
     if options.vehicle_id is None:
-        vehicle = drive.default_vehicle()
+        vehicle = drive.default_vehicle(fuel)
     else:
         from pmodes.vehicle import load_vehicle
 
         vehicle = load_vehicle(options.vehicle_id)
+        if vehicle.fuel != fuel:
+            raise ValueError(f"vehicle {vehicle.vehicle_id!r} burns {vehicle.fuel}, but case {case.case_id} belongs to "
+                             f"a {getattr(case, 'engine', 'si')} campaign: choose a {fuel} vehicle")
     result = drive.simulate(cycle, vehicle, _drive_settings(drive, case))
     # BSFC and brake efficiency are undefined where the brake power is not positive (idle, overrun); the store
     # keeps only finite columns, and both follow from the stored fuel flow and brake power.

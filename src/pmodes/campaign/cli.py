@@ -5,6 +5,7 @@ Examples::
     python -m pmodes campaign --dataset train-data-1 --out data/            # local processes
     mpiexec -n 65 python -m mpi4py.futures -m pmodes campaign --dataset full --out /scratch/run --executor mpi
     python -m pmodes campaign --estimate --cores 4096                        # time and disk of all 250,000
+    python -m pmodes campaign --engine diesel --dataset train-data-1 --out data-diesel/   # the diesel campaign
 
 Re-running the same command after an interruption computes only the missing cases.
 """
@@ -26,6 +27,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--limit", type=int, help="only the dataset's first N cases (with --estimate: sample size)")
     p.add_argument("--quiet", action="store_true", help="log lines instead of a progress bar")
     p.add_argument("--config", help="campaign TOML merged over the bundled pmodes/data/campaign.toml")
+    p.add_argument("--engine", choices=("si", "diesel"), help="campaign engine (default: the config's, else si): "
+                   "diesel drives a diesel vehicle and sweeps injection_offset_deg in place of spark_offset_deg")
     p.add_argument("--duration-s", type=int, help="simulate only the first N s of each commute (smoke runs)")
     p.add_argument("--list", action="store_true", help="list the datasets and their sizes, then exit")
     p.add_argument("--estimate", action="store_true",
@@ -51,7 +54,7 @@ def run(args) -> int:
     from pmodes.campaign.runner import CampaignError, resolve_simulator
 
     try:
-        config = load_config(args.config)
+        config = load_config(args.config, engine=args.engine)
         if args.list:
             sizes = {name: len(select(name, config)) for name in list_datasets(config)}
             print(json.dumps(sizes) if args.json else "\n".join(f"{k:14s} {v:7d} cases" for k, v in sizes.items()))

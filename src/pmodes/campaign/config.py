@@ -3,6 +3,13 @@
 The default configuration is ``pmodes/data/campaign.toml`` (read with :mod:`tomllib`). A caller (the Hydra
 experiment runner, a test) may pass its own mapping of the same shape, or a path to a TOML file; either is
 validated here, before any simulation starts, against :data:`PHYSICAL_BOUNDS`.
+
+Engine. ``engine = "si"`` (the default, the key is then absent from the resolved configuration, so SI
+campaigns keep their fingerprints) or ``engine = "diesel"``: the cases are driven by a diesel vehicle
+(``pmodes.drive`` picks the diesel engine from the vehicle row's fuel), the swept timing is
+``injection_offset_deg`` in place of ``spark_offset_deg`` (:func:`parameter_names`), the levels come from the
+``[diesel_levels]`` table of ``campaign.toml`` unless the caller gives its own, and the compression-ratio
+bounds are those of a diesel (:data:`DIESEL_BOUNDS`).
 """
 
 from __future__ import annotations
@@ -26,15 +33,36 @@ PARAMETERS: tuple[str, ...] = (
     "compression_ratio",
 )
 
+#: The diesel campaign's swept parameters: the start-of-injection offset in place of the spark offset.
+DIESEL_PARAMETERS: tuple[str, ...] = ("injection_offset_deg",) + PARAMETERS[1:]
+ENGINES = ("si", "diesel")
+
 #: Inclusive physical bounds of each swept parameter; a level outside is a configuration error.
 PHYSICAL_BOUNDS: dict[str, tuple[float, float, str]] = {
     "spark_offset_deg": (-20.0, 20.0, "a spark offset within +-20 deg of the base map"),
+    "injection_offset_deg": (-10.0, 10.0, "an injection-timing offset within +-10 deg of the base map"),
     "gear_ratio_scale": (0.5, 1.5, "a gear-ratio scale within 0.5-1.5"),
     "ambient_temperature_k": (233.15, 323.15, "an ambient temperature within -40 to 50 degC (233.15-323.15 K)"),
     "relative_humidity": (0.0, 1.0, "a relative humidity within 0-1"),
     "internal_egr_fraction": (0.0, 0.3, "an internal EGR fraction within 0-0.3"),
     "compression_ratio": (6.0, 16.0, "a spark-ignition compression ratio within 6-16"),
 }
+
+#: Bounds that differ for the diesel campaign.
+DIESEL_BOUNDS: dict[str, tuple[float, float, str]] = {
+    "compression_ratio": (12.0, 22.0, "a compression-ignition compression ratio within 12-22"),
+}
+
+
+def engine_of(config: dict) -> str:
+    """The engine of a (resolved) configuration: ``"si"`` or ``"diesel"``."""
+    return config.get("engine", "si")
+
+
+def parameter_names(engine: str = "si") -> tuple[str, ...]:
+    """The swept parameters of a campaign engine, in case-id order."""
+    return DIESEL_PARAMETERS if engine == "diesel" else PARAMETERS
+
 
 #: Bounds of the dataset transforms (test-data-2 drives the engine outside the training range).
 TRANSFORM_BOUNDS: dict[str, tuple[float, float]] = {"fuel_flow_scale": (0.5, 2.0), "rpm_scale": (0.5, 2.0)}
@@ -46,13 +74,20 @@ class CampaignConfigError(ValueError):
     """The campaign configuration is invalid (raised before any work starts)."""
 
 
-def default_config() -> dict:
-    """The bundled ``campaign.toml`` as a plain dict (a fresh copy on every call)."""
+def default_config(engine: str = "si") -> dict:
+    """The bundled ``campaign.toml`` as a plain dict (a fresh copy on every call), for ``engine``."""
     text = resources.files("pmodes").joinpath("data", "campaign.toml").read_text(encoding="utf-8")
-    return tomllib.loads(text)
+    config = tomllib.loads(text)
+    diesel_levels = config.pop("diesel_levels", None)
+    if engine == "diesel":
+        config["engine"] = "diesel"
+        config["levels"] = diesel_levels
+    elif engine != "si":
+        raise CampaignConfigError(f"engine = {engine!r}; expected one of {list(ENGINES)}")
+    return config
 
 
-def load_config(config=None) -> dict:
+def load_config(config=None, engine: str | None = None) -> dict:
     """Resolve and validate a campaign configuration.
 
     Parameters
@@ -66,14 +101,26 @@ def load_config(config=None) -> dict:
     dict
         The resolved configuration (JSON-serialisable), with ``commutes`` filled from
         :data:`pmodes.vehicle.COMMUTE_NAMES` unless given.
+    engine : {None, "si", "diesel"}
+        The campaign engine; None: the configuration's ``engine`` key, else ``"si"``. Naming one that
+        contradicts the configuration's key is an error.
     """
-    resolved = default_config()
+    user = None
     if config is not None:
         if isinstance(config, (str, PathLike)):
             with open(config, "rb") as handle:
                 user = tomllib.load(handle)
         else:
             user = _plain(config)
+    chosen = (user or {}).get("engine", engine or "si")
+    if engine is not None and chosen != engine:
+        raise CampaignConfigError(f"engine = {engine!r} contradicts the configuration's engine = {chosen!r}")
+    if chosen not in ENGINES:
+        raise CampaignConfigError(f"engine = {chosen!r}; expected one of {list(ENGINES)}")
+    resolved = default_config(chosen)
+    if user is not None:
+        if chosen == "si":
+            user.pop("engine", None)  # the SI default stays implicit (see the module docstring)
         _merge(resolved, user)
     resolved.setdefault("commutes", list(COMMUTE_NAMES))
     validate_config(resolved)
@@ -102,14 +149,19 @@ def validate_config(config: dict) -> None:
     levels = config.get("levels")
     if not isinstance(levels, dict):
         raise CampaignConfigError("campaign config has no [levels] table")
-    unknown = sorted(set(levels) - set(PARAMETERS))
+    engine = engine_of(config)
+    if engine not in ENGINES:
+        raise CampaignConfigError(f"engine = {engine!r}; expected one of {list(ENGINES)}")
+    names = parameter_names(engine)
+    unknown = sorted(set(levels) - set(names))
     if unknown:
-        raise CampaignConfigError(f"unknown swept parameter(s) {unknown}; the parameters are {list(PARAMETERS)}")
-    for name in PARAMETERS:
+        raise CampaignConfigError(f"unknown swept parameter(s) {unknown}; the parameters are {list(names)}")
+    bounds = dict(PHYSICAL_BOUNDS, **(DIESEL_BOUNDS if engine == "diesel" else {}))
+    for name in names:
         values = levels.get(name)
         if not isinstance(values, list) or len(values) < 1:
             raise CampaignConfigError(f"levels.{name} must be a non-empty list of numbers")
-        lower, upper, allowed = PHYSICAL_BOUNDS[name]
+        lower, upper, allowed = bounds[name]
         for i, value in enumerate(values):
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                 raise CampaignConfigError(f"levels.{name}[{i}] = {value!r} is not a finite number")

@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pmodes.campaign.config import PARAMETERS, CampaignConfigError, load_config
+from pmodes.campaign.config import PARAMETERS, CampaignConfigError, engine_of, load_config, parameter_names
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,10 @@ class Case:
         The parameter values [deg, -, K, -, -, -].
     fuel_flow_scale, rpm_scale : float
         Dataset transforms (1.0 except for out-of-range datasets such as test-data-2) [-].
+    injection_offset_deg : float
+        Diesel campaigns: the swept start-of-injection offset [deg] (``spark_offset_deg`` is then 0).
+    engine : str
+        ``"si"`` or ``"diesel"`` (the campaign's engine, :func:`pmodes.campaign.config.parameter_names`).
     """
 
     case_id: int
@@ -74,13 +78,18 @@ class Case:
     compression_ratio: float
     fuel_flow_scale: float = 1.0
     rpm_scale: float = 1.0
+    injection_offset_deg: float = 0.0
+    engine: str = "si"
 
     def parameters(self) -> dict[str, float]:
         """The six swept parameter values by name."""
-        return {name: getattr(self, name) for name in PARAMETERS}
+        return {name: getattr(self, name) for name in parameter_names(self.engine)}
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        out = asdict(self)
+        if self.engine == "si":  # SI cases describe themselves as before the diesel engine existed
+            del out["injection_offset_deg"], out["engine"]
+        return out
 
 
 class Grid:
@@ -88,7 +97,9 @@ class Grid:
 
     def __init__(self, config: dict):
         self.commutes = tuple(config["commutes"])
-        self.levels = tuple(tuple(float(v) for v in config["levels"][name]) for name in PARAMETERS)
+        self.engine = engine_of(config)
+        self.names = parameter_names(self.engine)
+        self.levels = tuple(tuple(float(v) for v in config["levels"][name]) for name in self.names)
         self.shape = (len(self.commutes),) + tuple(len(v) for v in self.levels)
         self.size = math.prod(self.shape)
 
@@ -117,10 +128,12 @@ class Grid:
 
     def case(self, case_id: int, fuel_flow_scale: float = 1.0, rpm_scale: float = 1.0) -> Case:
         commute_index, *levels = self.indices(case_id)
-        values = {name: self.levels[k][i] for k, (name, i) in enumerate(zip(PARAMETERS, levels))}
+        values = {name: self.levels[k][i] for k, (name, i) in enumerate(zip(self.names, levels))}
+        if self.engine != "si":
+            values["spark_offset_deg"] = 0.0
         return Case(case_id=int(case_id), commute=self.commutes[commute_index], commute_index=commute_index,
                     level_indices=tuple(levels), fuel_flow_scale=float(fuel_flow_scale),
-                    rpm_scale=float(rpm_scale), **values)
+                    rpm_scale=float(rpm_scale), engine=self.engine, **values)
 
 
 @dataclass(frozen=True)
@@ -172,7 +185,7 @@ def _select_same_commute(grid: Grid, reference: np.ndarray, n: int, rng, name: s
         for k, radix in enumerate(grid.shape[1:]):
             free = np.setdiff1d(np.arange(radix), used[:, k])
             if free.size == 0:
-                raise CampaignConfigError(f"datasets.{name}: every level of {PARAMETERS[k]} is used by the "
+                raise CampaignConfigError(f"datasets.{name}: every level of {grid.names[k]} is used by the "
                                           f"reference cases on commute {grid.commutes[commute]}")
             levels.append(int(rng.choice(free)))
         ids.append(grid.case_id(int(commute), levels))
@@ -273,7 +286,7 @@ def case_id_of(commute: str, config=None, **levels) -> int:
     if commute not in grid.commutes:
         raise ValueError(f"unknown commute {commute!r}")
     indices = []
-    for name, values in zip(PARAMETERS, grid.levels):
+    for name, values in zip(grid.names, grid.levels):
         if name not in levels:
             raise TypeError(f"missing parameter {name!r}")
         if float(levels[name]) not in values:

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from pmodes.campaign.cases import unit_of
-from pmodes.campaign.config import PARAMETERS
+from pmodes.campaign.config import PARAMETERS, parameter_names
 
 FORMAT_VERSION = 1
 _CHUNK_POINTS = 1 << 16
@@ -164,7 +164,8 @@ def _case_table(cases, status, start_row, n_points):
         "commute_index": (np.array([c.commute_index for c in cases], dtype=np.int64), "1"),
         "commute": (np.array([c.commute for c in cases], dtype=object), "1"),
     }
-    for k, name in enumerate(PARAMETERS):
+    names = parameter_names(cases[0].engine) if len(cases) else PARAMETERS
+    for k, name in enumerate(names):
         table[f"{name}_level"] = (np.array([c.level_indices[k] for c in cases], dtype=np.int64), "1")
         table[name] = (np.array([getattr(c, name) for c in cases], dtype=np.float64), unit_of(name))
     table["fuel_flow_scale"] = (np.array([c.fuel_flow_scale for c in cases], dtype=np.float64), "1")

@@ -1,4 +1,4 @@
-"""pMODES engine core: the closed SI cycle of one operating point, batched over points.
+"""pMODES engine core: the closed SI or CI (diesel) cycle of one operating point, batched over points.
 
 Public API: :func:`simulate` (arrays in, arrays out), :data:`OUTPUT_FIELDS`, the engine presets.
 """
@@ -10,9 +10,10 @@ from pmodes.engine.api import (
     simulate,
     simulate_trace,
 )
-from pmodes.engine.geometry import ENGINE_PRESETS, SI_2L_4CYL_PFI, EngineGeometry
+from pmodes.engine.geometry import CI_2L_4CYL_CR, ENGINE_PRESETS, SI_2L_4CYL_PFI, EngineGeometry
 
 __all__ = [
+    "CI_2L_4CYL_CR",
     "ENGINE_PRESETS",
     "EngineGeometry",
     "OUTPUT_FIELDS",

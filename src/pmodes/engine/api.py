@@ -33,6 +33,35 @@ PORT_WALL_TEMPERATURE_K = 450.0
 DEFAULT_INTERNAL_EGR_FRACTION = 0.03
 RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (physics.md §12: 20-35 kPa)
 
+# ---- compression ignition (engines with ``combustion == "ci"``; docs/diesel.md) ------------------------
+# Equivalence ratios a CI point may have: idle runs at phi ~ 0.1-0.2, the smoke limit is near 0.8.
+CI_PHI_MIN = 0.05
+CI_PHI_MAX = 1.0
+CI_TIMING_LIMITS_DEG = (-20.0, 40.0)  # start of injection [deg BTDC]
+DEFAULT_INJECTION_TIMING_DEG_BTDC = 6.0
+# Cetane number the fuel represents in the ignition delay. n-dodecane is the diesel *surrogate*: it stands
+# for market diesel (EN 590 / ASTM D975: CN 46-51; 50 here), not pure n-dodecane (CN ~ 74-80).
+CETANE_NUMBERS = {"n-dodecane": 50.0, "iso-octane": 15.0, "gasoline": 15.0, "ethanol": 8.0}
+DEFAULT_CETANE_NUMBER = 50.0
+# Liquid properties of the injected fuel: diesel density 0.832 kg/L (EN 590 centre), n-dodecane latent heat
+# 0.36 MJ/kg (NIST WebBook, 61.5 kJ/mol at 298 K); other fuels: their own (iso-octane 0.69 kg/L, 0.31 MJ/kg;
+# ethanol 0.789 kg/L, 0.92 MJ/kg).
+LIQUID_FUEL_PROPERTIES = {"n-dodecane": (832.0, 0.36e6), "iso-octane": (692.0, 0.31e6),
+                          "gasoline": (745.0, 0.35e6), "ethanol": (789.0, 0.92e6)}
+DEFAULT_LIQUID_FUEL_PROPERTIES = (832.0, 0.36e6)
+INJECTOR_DISCHARGE_COEFFICIENT = 0.7  # sharp-edged diesel nozzle holes (Heywood §10.5: 0.6-0.8)
+# Double Wiebe (physics.md §6): premixed 0-100 % duration; diffusion = base + k x injection duration.
+PREMIXED_DURATION_DEG = 7.0
+DIFFUSION_DURATION_BASE_DEG = 20.0
+DIFFUSION_DURATION_PER_INJECTION = 1.5
+# Mixing of the near-stoichiometric diffusion-flame gas with the excess air (NO calibration: engine-out NO
+# 200-1,500 ppm of a DI diesel without EGR at part to full load, docs/diesel.md).
+FLAME_MIXING_DEG = 15.0
+# Hiroyasu A_f [1/(s bar^0.5)], calibrated to engine-out soot ~0.01-0.2 g/kWh (docs/diesel.md).
+SOOT_FORMATION_COEFFICIENT = 150.0
+# Turbine upstream pressure of a variable-geometry turbocharger: exhaust manifold >= 1.1 x boost pressure.
+TURBINE_BACK_PRESSURE_RATIO = 1.1
+
 
 class SimulationError(RuntimeError):
     """An operating point could not be simulated (the kernel reported a non-converged state)."""
@@ -59,7 +88,24 @@ def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_
     phi_m, b_m, b_phi = FLAME_SPEED_CONSTANTS.get(fuel.name, DEFAULT_FLAME_SPEED)
     rated_flow = rated_exhaust_flow_kg_per_s(engine, fuel)
     k_bp = RATED_BACK_PRESSURE_PA * STANDARD_PRESSURE_PA / (rated_flow**2 * 1150.0)
+    ci = engine.combustion == "ci"
+    density, latent = LIQUID_FUEL_PROPERTIES.get(fuel.name, DEFAULT_LIQUID_FUEL_PROPERTIES)
     values = {
+        "combustion_mode": cycle.COMBUSTION_CI if ci else cycle.COMBUSTION_SI,
+        "cetane_number": CETANE_NUMBERS.get(fuel.name, DEFAULT_CETANE_NUMBER),
+        "rail_pressure_pa": engine.rail_pressure_pa,
+        "injector_holes": float(engine.injector_holes),
+        "injector_hole_diameter_m": engine.injector_hole_diameter_m,
+        "injector_discharge_coefficient": INJECTOR_DISCHARGE_COEFFICIENT,
+        "fuel_liquid_density_kg_per_m3": density,
+        "fuel_vaporization_j_per_kg": latent,
+        "premixed_duration_deg": PREMIXED_DURATION_DEG,
+        "diffusion_duration_base_deg": DIFFUSION_DURATION_BASE_DEG,
+        "diffusion_duration_per_injection_deg": DIFFUSION_DURATION_PER_INJECTION,
+        "flame_mixing_deg": FLAME_MIXING_DEG,
+        "soot_formation_coefficient": SOOT_FORMATION_COEFFICIENT,
+        "turbine_back_pressure_ratio": TURBINE_BACK_PRESSURE_RATIO if ci else 0.0,
+        "swirl_ratio": engine.swirl_ratio,
         "bore_m": engine.bore_m,
         "stroke_m": engine.stroke_m,
         "connecting_rod_m": engine.connecting_rod_m,
@@ -155,16 +201,39 @@ def build_inputs(n_points=None, **fields) -> np.ndarray:
     return stacked
 
 
-def _validate_phi(inputs: np.ndarray, fuel: Fuel) -> None:
+def _validate_phi(inputs: np.ndarray, fuel: Fuel, engine: EngineGeometry = SI_2L_4CYL_PFI) -> None:
+    phi_min, phi_max = (CI_PHI_MIN, CI_PHI_MAX) if engine.combustion == "ci" else (PHI_MIN, PHI_MAX)
     fuel_mass = inputs[:, cycle.INP["fuel_mass_kg"]]
     phi = fuel_mass / inputs[:, cycle.INP["air_mass_kg"]] * fuel.stoichiometric_afr()
-    bad = (fuel_mass > 0.0) & ((phi < PHI_MIN) | (phi > PHI_MAX))
+    bad = (fuel_mass > 0.0) & ((phi < phi_min) | (phi > phi_max))
     if bad.any():
         index = int(np.flatnonzero(bad)[0])
         raise ValueError(
             f"equivalence_ratio[{index}] = {float(phi[index])!r} (from fuel_mass_kg/air_mass_kg) is not allowed: "
-            f"{PHI_MIN} <= phi <= {PHI_MAX}, or fuel_mass_kg = 0 for motoring"
+            f"{phi_min} <= phi <= {phi_max} ({engine.combustion.upper()} engine), or fuel_mass_kg = 0 for motoring"
         )
+
+
+def combustion_timing(engine: EngineGeometry, spark_advance_deg_btdc=None, injection_timing_deg_btdc=None):
+    """The kernel's timing column: spark advance (SI) or start of injection (CI) [deg BTDC], validated.
+
+    The kernel input ``spark_advance_deg_btdc`` is the start of the Wiebe burn for SI and the start of
+    injection for CI; the caller names it by what it is, and naming the other one is an error.
+    """
+    if engine.combustion == "ci":
+        if spark_advance_deg_btdc is not None:
+            raise ValueError(f"spark_advance_deg_btdc is not allowed for the compression-ignition engine "
+                             f"{engine.name!r}: give injection_timing_deg_btdc")
+        timing = DEFAULT_INJECTION_TIMING_DEG_BTDC if injection_timing_deg_btdc is None else injection_timing_deg_btdc
+        values = np.atleast_1d(np.asarray(timing, dtype=np.float64))
+        low, high = CI_TIMING_LIMITS_DEG
+        _validate("injection_timing_deg_btdc", values, lower=low, upper=high,
+                  allowed=f"{low:g} to {high:g} deg BTDC (start of injection)")
+        return timing
+    if injection_timing_deg_btdc is not None:
+        raise ValueError(f"injection_timing_deg_btdc is not allowed for the spark-ignition engine {engine.name!r}: "
+                         "give spark_advance_deg_btdc")
+    return 25.0 if spark_advance_deg_btdc is None else spark_advance_deg_btdc
 
 
 def simulate(
@@ -176,7 +245,8 @@ def simulate(
     internal_egr_fraction=DEFAULT_INTERNAL_EGR_FRACTION,
     inlet_pressure_pa=STANDARD_PRESSURE_PA,
     inlet_temperature_k=298.15,
-    spark_advance_deg_btdc=25.0,
+    spark_advance_deg_btdc=None,
+    injection_timing_deg_btdc=None,
     compression_ratio=None,
     wall_temperature_k=None,
     residual_temperature_k=1000.0,
@@ -204,8 +274,11 @@ def simulate(
         the output ``residual_fraction``.
     inlet_pressure_pa, inlet_temperature_k : array_like
         Intake-manifold state; the charge is heated by ``INTAKE_HEATING_K`` before mixing with the residual.
-    spark_advance_deg_btdc : array_like
-        Spark timing (start of the Wiebe burn) [deg before firing TDC].
+    spark_advance_deg_btdc : array_like, optional
+        SI engines: spark timing (start of the Wiebe burn) [deg before firing TDC]; default 25.
+    injection_timing_deg_btdc : array_like, optional
+        CI engines (``engine.combustion == "ci"``): start of injection [deg before firing TDC], default
+        :data:`DEFAULT_INJECTION_TIMING_DEG_BTDC`; combustion starts after the Hardenberg-Hase delay.
     compression_ratio, wall_temperature_k : array_like, optional
         Defaults from ``engine``.
     residual_temperature_k : array_like
@@ -230,13 +303,13 @@ def simulate(
         internal_egr_fraction=internal_egr_fraction,
         inlet_pressure_pa=inlet_pressure_pa,
         inlet_temperature_k=inlet_temperature_k,
-        spark_advance_deg_btdc=spark_advance_deg_btdc,
+        spark_advance_deg_btdc=combustion_timing(engine, spark_advance_deg_btdc, injection_timing_deg_btdc),
         compression_ratio=engine.compression_ratio if compression_ratio is None else compression_ratio,
         wall_temperature_k=engine.wall_temperature_k if wall_temperature_k is None else wall_temperature_k,
         residual_temperature_k=residual_temperature_k,
         ambient_pressure_pa=ambient_pressure_pa,
     )
-    _validate_phi(inputs, fuel)
+    _validate_phi(inputs, fuel, engine)
     params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
                                chemistry_substeps=chemistry_substeps)
     return run_kernel(inputs, params, fuel_table(fuel), raise_on_failure=raise_on_failure)
@@ -268,15 +341,17 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     chemistry_substeps = kwargs.pop("chemistry_substeps", 2)
     kwargs.setdefault("compression_ratio", engine.compression_ratio)
     kwargs.setdefault("wall_temperature_k", engine.wall_temperature_k)
+    kwargs["spark_advance_deg_btdc"] = combustion_timing(engine, kwargs.get("spark_advance_deg_btdc"),
+                                                         kwargs.pop("injection_timing_deg_btdc", None))
     defaults = dict(specific_humidity_kg_per_kg=0.0, internal_egr_fraction=DEFAULT_INTERNAL_EGR_FRACTION, inlet_pressure_pa=STANDARD_PRESSURE_PA,
-                    inlet_temperature_k=298.15, spark_advance_deg_btdc=25.0, residual_temperature_k=1000.0,
+                    inlet_temperature_k=298.15, residual_temperature_k=1000.0,
                     ambient_pressure_pa=STANDARD_PRESSURE_PA)
     for key, value in defaults.items():
         kwargs.setdefault(key, value)
     inputs = build_inputs(**kwargs)
     if inputs.shape[0] != 1:
         raise ValueError("simulate_trace takes one operating point")
-    _validate_phi(inputs, fuel)
+    _validate_phi(inputs, fuel, engine)
     params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
                                chemistry_substeps=chemistry_substeps)
     ivc = params[cycle.PAR["ivc_deg_atdc"]]

@@ -31,7 +31,17 @@ import numpy as np
 import numba
 
 from pmodes.jit import njit, njit_parallel
+from pmodes.engine.ci_combustion import (
+    double_wiebe_angle_at_fraction,
+    double_wiebe_burned_fraction,
+    hardenberg_hase_delay_deg,
+    injection_duration_deg,
+    tdc_state,
+    watson_premixed_fraction,
+)
 from pmodes.engine.combustion import burn_duration_deg, wiebe_angle_at_fraction, wiebe_burned_fraction
+from pmodes.engine.friction import barnes_moss_fmep_bar, chen_flynn_fmep_bar
+from pmodes.engine.soot import hiroyasu_formation_kg_per_s, soot_oxidation_rate_per_s, soot_step
 from pmodes.engine.emissions import (
     HC_ESCAPE_FRACTION,
     HC_OXIDATION_CO_YIELD,
@@ -47,7 +57,7 @@ from pmodes.engine.geometry import (
     cylinder_volume_m3,
     heat_transfer_area_m2,
 )
-from pmodes.engine.heat_transfer import woschni_coefficient_w_per_m2_k
+from pmodes.engine.heat_transfer import WOSCHNI_C1_CLOSED, woschni_coefficient_w_per_m2_k
 from pmodes.engine.mixture import (
     accumulate_product_coefficients,
     mixture_cp_over_r,
@@ -146,6 +156,22 @@ PARAM_FIELDS = (
     "n_slices",
     "chemistry_substeps",
     "friction_factor",
+    # compression ignition (ignored by the SI mode; see the "CI mode" section of the module docstring)
+    "combustion_mode",  # COMBUSTION_SI or COMBUSTION_CI
+    "cetane_number",
+    "rail_pressure_pa",
+    "injector_holes",
+    "injector_hole_diameter_m",
+    "injector_discharge_coefficient",
+    "fuel_liquid_density_kg_per_m3",
+    "fuel_vaporization_j_per_kg",  # latent heat of the injected liquid fuel
+    "premixed_duration_deg",
+    "diffusion_duration_base_deg",
+    "diffusion_duration_per_injection_deg",  # d(diffusion duration)/d(injection duration) [-]
+    "flame_mixing_deg",  # e-folding crank angle of the dilution of diffusion-flame gas by excess air
+    "soot_formation_coefficient",  # Hiroyasu A_f [1/(s bar^0.5)]
+    "turbine_back_pressure_ratio",  # exhaust-manifold pressure >= this x inlet pressure (0: off)
+    "swirl_ratio",  # in-cylinder swirl / crank speed; raises Woschni's C1 (physics.md §7); 0 for the SI preset
 )
 N_PARAMS = len(PARAM_FIELDS)
 
@@ -196,6 +222,11 @@ OUTPUT_FIELDS = (
     "sensible_energy_change_j",
     "energy_closure_error",
     "equilibrium_iterations",  # Newton iterations spent in equilibrium solves (a cost diagnostic)
+    "soot_g_per_s",  # engine-out soot (0 for SI)
+    "soot_g_per_kwh",  # brake-specific soot (NaN where the brake power is not positive)
+    "ignition_delay_deg",  # CI: start of injection -> start of combustion (NaN for SI)
+    "premixed_fraction",  # CI: Watson premixed burn fraction beta (NaN for SI)
+    "injection_duration_deg",  # CI (NaN for SI)
     "status",
 )
 N_OUTPUTS = len(OUTPUT_FIELDS)
@@ -248,7 +279,12 @@ O_CLOSED_CYCLE_WORK_J = 42
 O_SENSIBLE_ENERGY_CHANGE_J = 43
 O_ENERGY_CLOSURE_ERROR = 44
 O_EQUILIBRIUM_ITERATIONS = 45
-O_STATUS = 46
+O_SOOT_G_PER_S = 46
+O_SOOT_G_PER_KWH = 47
+O_IGNITION_DELAY_DEG = 48
+O_PREMIXED_FRACTION = 49
+O_INJECTION_DURATION_DEG = 50
+O_STATUS = 51
 PAR = {name: i for i, name in enumerate(PARAM_FIELDS)}
 INP = {name: i for i, name in enumerate(INPUT_FIELDS)}
 
@@ -263,6 +299,16 @@ TRACE_FIELDS = (
     "hottest_element_temperature_k",
 )
 N_TRACE = len(TRACE_FIELDS)
+
+COMBUSTION_SI = 0.0
+COMBUSTION_CI = 1.0
+# CI: the diffusion flame burns near stoichiometric (Dec's conceptual model, SAE 970873): each burned-gas
+# element is born at the adiabatic flame temperature of fuel + the share of the charge that makes this phi.
+DIFFUSION_FLAME_PHI = 1.0
+# CI: crevice gas is air (the fuel is injected into the bowl); this share of it carries unburned fuel.
+CI_CREVICE_FUEL_SHARE = 0.05
+# CI: the injected liquid fuel enters at this temperature (common-rail fuel, 330-360 K).
+FUEL_INJECTION_TEMPERATURE_K = 340.0
 
 STATUS_OK = 0.0
 STATUS_EQUILIBRIUM_FAILED = 1.0
@@ -368,6 +414,14 @@ def _total_moles_from_fractions(b, x):
 
 
 @njit
+def _burned_fraction(theta_deg, theta_start_deg, duration_deg, ci, beta, premixed_duration_deg):
+    """x_b(theta): the SI Wiebe, or the CI double Wiebe with premixed fraction beta."""
+    if ci:
+        return double_wiebe_burned_fraction(theta_deg, theta_start_deg, beta, premixed_duration_deg, duration_deg)
+    return wiebe_burned_fraction(theta_deg, theta_start_deg, duration_deg)
+
+
+@njit
 def simulate_point(inputs, params, table, out, trace):
     """Simulate one operating point; fill ``out`` (OUTPUT_FIELDS order). Never raises.
 
@@ -413,9 +467,26 @@ def simulate_point(inputs, params, table, out, trace):
     n_slices = int(params[24])
     n_sub = int(params[25])
     friction_factor = params[26]
+    ci = params[27] == COMBUSTION_CI
+    cetane = params[28]
+    rail_pressure = params[29]
+    injector_holes = params[30]
+    hole_diameter = params[31]
+    discharge_coefficient = params[32]
+    fuel_density = params[33]
+    fuel_latent = params[34]
+    premixed_duration = params[35]
+    diffusion_base = params[36]
+    diffusion_per_injection = params[37]
+    mixing_deg = params[38]
+    soot_coefficient = params[39]
+    turbine_ratio = params[40]
+    swirl_ratio = params[41]
 
     omega_rad_s = 2.0 * math.pi * rpm / 60.0
     mean_piston_speed = 2.0 * stroke * rpm / 60.0
+    # Woschni with swirl: C1 = 2.28 + 0.308 v_swirl/S_p, v_swirl = R_s omega B/2, i.e. C1 S_p scaled by this
+    swirl_factor = 1.0 + 0.308 * swirl_ratio * math.pi * bore / (2.0 * stroke) / WOSCHNI_C1_CLOSED
     v_d = 0.25 * math.pi * bore * bore * stroke
     v_c = v_d / (r_c - 1.0)
     t_mid = table[0, 1]
@@ -433,6 +504,13 @@ def simulate_point(inputs, params, table, out, trace):
     n_f = m_fuel / mw_fuel
     firing = n_f > 0.0
     phi = (m_fuel / m_air) * afr_s
+    # fuel vapour in the unburned charge: all of it (SI, premixed) or none (CI: injected, enters as it burns)
+    n_f_u = 0.0 if ci else n_f
+    # CI: H/R [mol K] of the injected liquid fuel per mole; the gas receives it as the fuel burns
+    h_injected_over_r = 0.0
+    if ci:
+        h_injected_over_r = (species_u_over_r(table, I_FUEL, FUEL_INJECTION_TEMPERATURE_K) + FUEL_INJECTION_TEMPERATURE_K
+                             - fuel_latent * mw_fuel / R_UNIVERSAL)
 
     b_fresh = np.zeros(5)
     _element_amounts(table, n_fresh, n_f, fuel_atoms, b_fresh)
@@ -462,6 +540,8 @@ def simulate_point(inputs, params, table, out, trace):
         mw_res += x_res_gas[j] * MOLAR_MASS_KG_PER_MOL[j]
     flow_estimate = m_fresh * n_cyl * rpm / 120.0
     p_exh_estimate = p_amb + k_bp * flow_estimate * flow_estimate * t_res / p_amb
+    if ci:
+        p_exh_estimate = max(p_exh_estimate, turbine_ratio * p_in)
     m_clearance = p_exh_estimate * v_c * mw_res / (R_UNIVERSAL * t_res)
     m_egr = x_egr / (1.0 - x_egr) * m_fresh
     m_res = m_clearance + m_egr
@@ -473,7 +553,7 @@ def simulate_point(inputs, params, table, out, trace):
     n_u_total = 0.0
     for j in range(N_PRODUCTS):
         n_u_total += n_u[j]
-    n_u_total_with_fuel = n_u_total + n_f
+    n_u_total_with_fuel = n_u_total + n_f_u
     m_total = m_fresh + m_res
     b_u = np.zeros(5)
     _element_amounts(table, n_u, n_f, fuel_atoms, b_u)
@@ -487,11 +567,11 @@ def simulate_point(inputs, params, table, out, trace):
     for j in range(N_PRODUCTS):
         h_target += n_fresh[j] * (species_u_over_r(table, j, t_fresh) + t_fresh)
         h_target += n_res[j] * (species_u_over_r(table, j, t_res) + t_res)
-    h_target += n_f * (species_u_over_r(table, I_FUEL, t_fresh) + t_fresh)
+    h_target += n_f_u * (species_u_over_r(table, I_FUEL, t_fresh) + t_fresh)
     n_all = np.zeros(N_PRODUCTS + 1)
     for j in range(N_PRODUCTS):
         n_all[j] = n_u[j]
-    n_all[I_FUEL] = n_f
+    n_all[I_FUEL] = n_f_u
     t_ivc = t_fresh
     for _ in range(30):
         h = n_u_total_with_fuel * t_ivc
@@ -520,6 +600,31 @@ def simulate_point(inputs, params, table, out, trace):
     theta_start = -spark_btdc
     duration = math.nan
     ignited = False
+    # CI: injection from theta_soi; combustion starts after the Hardenberg-Hase delay, double Wiebe
+    theta_soi = theta_start
+    delay_deg = math.nan
+    beta = math.nan
+    injection_deg = math.nan
+    f0_element = 1.0  # share of an element's final (diluted) mass present at its birth
+    b_elem = b_u  # element amounts of the burned-gas elements (CI: the diffusion-flame mixture)
+    h_elem_extra = 0.0
+    share = 1.0
+    if ci and firing:
+        t_tdc, p_tdc = tdc_state(t_ivc, p_ivc, v_ivc, v_c)
+        delay_deg = hardenberg_hase_delay_deg(t_tdc, p_tdc * 1e-5, mean_piston_speed, cetane)
+        injection_deg = injection_duration_deg(m_fuel, rpm, rail_pressure, injector_holes, hole_diameter,
+                                               discharge_coefficient, fuel_density)
+        beta = watson_premixed_fraction(phi, delay_deg / (6.0 * rpm) * 1e3)
+        theta_start = min(theta_soi + delay_deg, evo - 25.0)
+        duration = min(diffusion_base + diffusion_per_injection * injection_deg, evo - 5.0 - theta_start)
+        share = min(phi / DIFFUSION_FLAME_PHI, 1.0)
+        b_elem = np.zeros(5)
+        _element_amounts(table, share * n_u, n_f, fuel_atoms, b_elem)
+        h_elem_extra = n_f * h_injected_over_r
+        m_u_gas = m_total - m_fuel
+        f0_element = (share * m_u_gas + m_fuel) / m_total
+    soot_kg = 0.0
+    x_seed = np.zeros(N_PRODUCTS)
 
     # slices
     slice_born = np.zeros(n_slices, dtype=np.bool_)
@@ -535,12 +640,13 @@ def simulate_point(inputs, params, table, out, trace):
     slice_p_solved = np.zeros(n_slices)
     t_b_solved = 0.0
     p_b_solved = 0.0
+    slice_theta_born = np.zeros(n_slices)
     reactants = np.zeros(N_PRODUCTS + 1)
     for j in range(N_PRODUCTS + 1):
-        reactants[j] = n_all[j]
+        reactants[j] = n_all[j] * share
 
     # energy state
-    u_state, _cv0 = mixture_u_cv_over_r(c_u_low, c_u_high, t_mid, n_u_total, table, I_FUEL, n_f, t_ivc)
+    u_state, _cv0 = mixture_u_cv_over_r(c_u_low, c_u_high, t_mid, n_u_total, table, I_FUEL, n_f_u, t_ivc)
     u_ivc_abs = u_state * R_UNIVERSAL
     t = t_ivc
     p = p_ivc
@@ -564,7 +670,7 @@ def simulate_point(inputs, params, table, out, trace):
     c_low = np.zeros(7)
     c_high = np.zeros(7)
     n_products_mix = n_u_total
-    fuel_mix = n_f
+    fuel_mix = n_f_u
     n_mix = n_u_total_with_fuel
     v = v_ivc
     dv = 0.0
@@ -596,7 +702,26 @@ def simulate_point(inputs, params, table, out, trace):
         dtheta = dtheta_deg * DEG
         dt_s = dtheta / omega_rad_s
         # ignition: the burn duration from the spark-time unburned state
-        if firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
+        if ci and firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
+            ignited = True
+            t_u = t
+            # the mean burned zone: the whole charge's lean products (no dissociation at its temperature)
+            for j in range(N_PRODUCTS):
+                x_b_eq[j] = x_res_gas[j]
+            # the diffusion flame seeds the elements' composition
+            t_ad = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u) + h_elem_extra, b_elem,
+                                      p, eq_state, x_seed, 2500.0, 2500.0)
+            t_b_solved = t_ad
+            p_b_solved = p
+            if not (t_ad > 0.0):
+                out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
+                return
+            t_b = t_ad
+            n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
+            for j in range(N_PRODUCTS):
+                n_b_vec[j] = n_b_total * x_b_eq[j]
+            accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
+        elif firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
             # water mole fraction of the fresh charge, weighted (physics.md §6)
             x_h2o_fresh = (m_water / MOLAR_MASS_KG_PER_MOL[I_H2O]) / n_u_total_with_fuel
             dilution = x_res + 1.35 * x_h2o_fresh
@@ -614,10 +739,11 @@ def simulate_point(inputs, params, table, out, trace):
             n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
             for j in range(N_PRODUCTS):
                 n_b_vec[j] = n_b_total * x_b_eq[j]
+                x_seed[j] = x_b_eq[j]
             accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
 
         # ---- RK4 on (U, W, Q_w) ------------------------------------------------------------------------
-        x_b_start = wiebe_burned_fraction(theta_deg, theta_start, duration) if ignited else 0.0
+        x_b_start = _burned_fraction(theta_deg, theta_start, duration, ci, beta, premixed_duration) if ignited else 0.0
         burning = ignited and x_b_start > 0.0
         u0 = u_state
         t_stage = t
@@ -635,17 +761,18 @@ def simulate_point(inputs, params, table, out, trace):
                 u_s = u0 + dtheta * k_u[2]
             if s != 2:  # stages 1 and 2 share the mid-step angle
                 th_rad = th * DEG
-                x_b = wiebe_burned_fraction(th, theta_start, duration) if ignited else 0.0
+                x_b = _burned_fraction(th, theta_start, duration, ci, beta, premixed_duration) if ignited else 0.0
                 for c in range(7):
                     c_low[c] = (1.0 - x_b) * c_u_low[c] + x_b * c_b_low[c]
                     c_high[c] = (1.0 - x_b) * c_u_high[c] + x_b * c_b_high[c]
                 n_products_mix = (1.0 - x_b) * n_u_total + x_b * n_b_total
-                fuel_mix = (1.0 - x_b) * n_f
+                fuel_mix = (1.0 - x_b) * n_f_u
                 v = cylinder_volume_m3(th_rad, bore, stroke, rod, r_c)
                 dv = cylinder_volume_derivative_m3_per_rad(th_rad, bore, stroke, rod)
                 area = heat_transfer_area_m2(th_rad, bore, stroke, rod, r_c, head_factor)
                 n_mix = n_products_mix + fuel_mix
-            t_stage = _temperature_from_energy(u_s, c_low, c_high, t_mid, n_products_mix, fuel_mix, table, t_stage)
+            t_stage = _temperature_from_energy(u_s + n_f * h_injected_over_r * x_b, c_low, c_high, t_mid, n_products_mix,
+                                               fuel_mix, table, t_stage)
             if not (t_stage > 0.0):
                 out[O_STATUS] = STATUS_TEMPERATURE_FAILED
                 return
@@ -653,7 +780,7 @@ def simulate_point(inputs, params, table, out, trace):
             if s != 2:  # Woschni at each distinct stage angle (stage 2 reuses the mid-step value)
                 p_mot = p_ref * math.exp(n_poly * math.log(v_ref / v))
                 hq = woschni_coefficient_w_per_m2_k(
-                    bore, p_s, t_stage, mean_piston_speed, v_d, t_ref, p_ref, v_ref, p_mot, burning
+                    bore, p_s, t_stage, mean_piston_speed * swirl_factor, v_d, t_ref, p_ref, v_ref, p_mot, burning
                 ) / omega_rad_s
             q_rate = hq * area * (t_stage - t_wall)  # J/rad
             k_w[s] = p_s * dv
@@ -664,7 +791,8 @@ def simulate_point(inputs, params, table, out, trace):
         wall_heat += dtheta / 6.0 * (k_q[0] + 2.0 * k_q[1] + 2.0 * k_q[2] + k_q[3])
         theta_deg = theta_deg + dtheta_deg
         # x_b, mixture coefficients and volume of the last stage are those of the step end
-        t_new = _temperature_from_energy(u_state, c_low, c_high, t_mid, n_products_mix, fuel_mix, table, t_stage)
+        t_new = _temperature_from_energy(u_state + n_f * h_injected_over_r * x_b, c_low, c_high, t_mid, n_products_mix,
+                                         fuel_mix, table, t_stage)
         if not (t_new > 0.0):
             out[O_STATUS] = STATUS_TEMPERATURE_FAILED
             return
@@ -673,7 +801,7 @@ def simulate_point(inputs, params, table, out, trace):
         if ignited:
             # unburned end gas: isentropic with real c_p (midpoint rule in ln T)
             cp_u = (poly_cp_over_r(c_u_low if t_u < t_mid else c_u_high, t_u)
-                    + n_f * species_cp_over_r(table, I_FUEL, t_u)) / n_u_total_with_fuel
+                    + n_f_u * species_cp_over_r(table, I_FUEL, t_u)) / n_u_total_with_fuel
             t_u = t_u * math.exp(math.log(p_new / p) / cp_u)
             if x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
                 t_b = (n_mix * t_new - (1.0 - x_b) * n_u_total_with_fuel * t_u) / (x_b * n_b_total)
@@ -698,12 +826,14 @@ def simulate_point(inputs, params, table, out, trace):
                         slice_state[k, q] = slice_state[k - 1, q] if k > 0 else eq_state[q]
                     t_warm = slice_t_solved[k - 1] if k > 0 else t_b_solved
                     for j in range(N_PRODUCTS):
-                        x_work[j] = slice_x[k - 1, j] if k > 0 else x_b_eq[j]
+                        x_work[j] = slice_x[k - 1, j] if k > 0 else x_seed[j]
                     if k > 0:
                         predict_state(table, slice_state[k], t_warm, slice_p_solved[k - 1], t_warm, p_new, x_work)
                     else:
                         predict_state(table, slice_state[k], t_warm, p_b_solved, t_warm, p_new, x_work)
-                    t_k0 = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p_new, slice_state[k], x_work, t_b, t_warm)
+                    h_reactants = _reactant_enthalpy_over_r(table, reactants, t_u) + h_elem_extra
+                    t_k0 = _flame_temperature(table, h_reactants, b_elem, p_new, slice_state[k], x_work, t_b, t_warm)
+                    slice_theta_born[k] = theta_deg
                     slice_t_solved[k] = t_k0
                     slice_p_solved[k] = p_new
                     if not (t_k0 > 0.0):
@@ -715,7 +845,7 @@ def simulate_point(inputs, params, table, out, trace):
                         slice_x[k, j] = x_work[j]
                         mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
                     slice_mw[k] = mw
-                    slice_co[k] = x_work[I_CO] / mw
+                    slice_co[k] = x_work[I_CO] / mw * f0_element
                 if slice_born[k]:
                     mean_shape += slice_shape_t[k]
                     n_born += 1
@@ -726,7 +856,14 @@ def simulate_point(inputs, params, table, out, trace):
             for k in range(n_slices):
                 if not slice_born[k]:
                     continue
-                t_k = slice_shape_t[k] * scale
+                dilution = 1.0  # the element's present mass over its final mass
+                if ci:
+                    # diffusion-flame gas mixes into the lean mean burned zone (e-folding mixing_deg)
+                    w_mix = math.exp(-(theta_deg - slice_theta_born[k]) / mixing_deg)
+                    t_k = t_b + (slice_shape_t[k] - t_b) * w_mix
+                    dilution = f0_element + (1.0 - f0_element) * (1.0 - w_mix)
+                else:
+                    t_k = slice_shape_t[k] * scale
                 slice_t[k] = t_k
                 if t_k > t_max_burned:
                     t_max_burned = t_k
@@ -735,7 +872,7 @@ def simulate_point(inputs, params, table, out, trace):
                 slice_reacted[k] = True
                 chemistry_active = True
                 predict_state(table, slice_state[k], slice_t_solved[k], slice_p_solved[k], t_k, p_new, slice_x[k])
-                it = equilibrium_track_tol(table, t_k, p_new, b_u, slice_state[k], x_work, 1, ELEMENT_TOLERANCE, False)
+                it = equilibrium_track_tol(table, t_k, p_new, b_elem, slice_state[k], x_work, 1, ELEMENT_TOLERANCE, False)
                 slice_t_solved[k] = t_k
                 slice_p_solved[k] = p_new
                 n_eq_iter += it
@@ -749,14 +886,16 @@ def simulate_point(inputs, params, table, out, trace):
                 slice_mw[k] = mw
                 rho = p_new * mw / (R_UNIVERSAL * t_k)  # kg/m^3
                 r1, r23, no_eq = zeldovich_rates(t_k, p_new, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH])
-                no_conc = slice_no[k] * rho * 1e-6  # mol/cm^3
+                # slice_no, slice_co: mol per kg of the element's final mass (local = that / dilution)
+                no_conc = slice_no[k] / dilution * rho * 1e-6  # mol/cm^3
                 no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_s, n_sub)
-                slice_no[k] = no_conc / (rho * 1e-6)
+                slice_no[k] = no_conc * dilution / (rho * 1e-6)
                 if t_k >= CO_FREEZE_K:
                     rate = co_relaxation_rate_per_s(t_k, p_new, x_work[I_OH], x_work[I_O2])
-                    slice_co[k] = co_step(slice_co[k], x_work[I_CO] / mw, rate, dt_s)
-            # the burned zone's composition (for its energy) is the mole-weighted mean of its elements
-            if n_born > 0:
+                    slice_co[k] = co_step(slice_co[k] / dilution, x_work[I_CO] / mw, rate, dt_s) * dilution
+            # the burned zone's composition (for its energy) is the mole-weighted mean of its elements (SI; the CI
+            # elements hold the diffusion-flame mixture, so the CI mean zone keeps the lean products)
+            if n_born > 0 and not ci:
                 total = 0.0
                 for j in range(N_PRODUCTS):
                     acc = 0.0
@@ -774,6 +913,24 @@ def simulate_point(inputs, params, table, out, trace):
         else:
             t_u = t_new
             t_b = t_new
+        if ci and ignited:
+            # soot from the injected fuel not yet burned (Hiroyasu), oxidised by the O2 of the lean burned zone
+            # (NSC), both at the temperature of the diffusion-flame gas (the elements' mean; the burned zone
+            # before the first element is born)
+            t_soot = t_b
+            n_hot = 0
+            t_hot = 0.0
+            for k in range(n_slices):
+                if slice_born[k]:
+                    t_hot += slice_t[k]
+                    n_hot += 1
+            if n_hot > 0:
+                t_soot = t_hot / n_hot
+            injected = min(max((theta_deg - theta_soi) / max(injection_deg, 1e-3), 0.0), 1.0)
+            vapour = max(injected - x_b, 0.0) * m_fuel
+            formation = hiroyasu_formation_kg_per_s(vapour, p_new * 1e-5, t_soot, soot_coefficient)
+            oxidation = soot_oxidation_rate_per_s(t_soot, x_b_eq[I_O2] * p_new / 101325.0)
+            soot_kg = soot_step(soot_kg, formation, oxidation, dt_s)
         t = t_new
         p = p_new
         if record:
@@ -809,10 +966,12 @@ def simulate_point(inputs, params, table, out, trace):
         u_j_ref = species_u_over_r(table, j, T_REF_K)
         u_chem_ivc += n_u[j] * u_j_ref
         u_chem_evo += ((1.0 - x_b_end) * n_u[j] + x_b_end * n_b_vec[j]) * u_j_ref
-    u_chem_evo += (1.0 - x_b_end) * n_f * species_u_over_r(table, I_FUEL, T_REF_K)
+    u_chem_evo += (1.0 - x_b_end) * n_f * species_u_over_r(table, I_FUEL, T_REF_K)  # unburned fuel (either mode)
     u_chem_ivc *= R_UNIVERSAL
     u_chem_evo *= R_UNIVERSAL
-    u_evo_abs = u_state * R_UNIVERSAL
+    # CI: the injected fuel's enthalpy (burned and, if any, still unburned) belongs to the cylinder contents
+    u_evo_abs = (u_state + n_f * h_injected_over_r) * R_UNIVERSAL
+    u_ivc_abs += n_f * h_injected_over_r * R_UNIVERSAL
     heat_released = u_chem_ivc - u_chem_evo
     sensible_change = (u_evo_abs - u_chem_evo) - (u_ivc_abs - u_chem_ivc)
     fuel_energy = m_fuel * lhv
@@ -837,6 +996,8 @@ def simulate_point(inputs, params, table, out, trace):
         ntu = port_ntu * (rated_flow / max(mass_flow_exh, 1e-6)) ** PORT_NTU_FLOW_EXPONENT
         t_exh = t_port_wall + (t_port - t_port_wall) * math.exp(-ntu)
         p_exh = p_amb + k_bp * mass_flow_exh * mass_flow_exh * t_exh / p_amb
+        if ci:
+            p_exh = max(p_exh, turbine_ratio * p_in)
 
     # ---- performance --------------------------------------------------------------------------------------
     theta_bdc = -math.pi
@@ -848,8 +1009,10 @@ def simulate_point(inputs, params, table, out, trace):
     imep_g = w_gross / v_d
     pmep = p_exh - p_in
     imep_n = imep_g - pmep
-    n_krpm = rpm / 1000.0
-    fmep = friction_factor * (0.97 + 0.15 * n_krpm + 0.05 * n_krpm * n_krpm) * 1e5  # Barnes-Moss, Heywood eq. 13.15
+    if ci:
+        fmep = friction_factor * chen_flynn_fmep_bar(p_max * 1e-5, mean_piston_speed) * 1e5
+    else:
+        fmep = friction_factor * barnes_moss_fmep_bar(rpm) * 1e5  # Barnes-Moss, Heywood eq. 13.15
     bmep = imep_n - fmep
     v_total = v_d * n_cyl
     torque_i = imep_n * v_total / (4.0 * math.pi)
@@ -870,6 +1033,8 @@ def simulate_point(inputs, params, table, out, trace):
     if firing:
         hc_frac = crevice_unburned_fraction(p_max, crevice_frac * v_c, t_wall, mw_u, m_total)
         hc_frac *= HC_ESCAPE_FRACTION * (1.0 - HC_POST_OXIDATION_FRACTION)
+        if ci:
+            hc_frac *= CI_CREVICE_FUEL_SHARE
     hc_mol_c1 = hc_frac * n_f * fuel_atoms[0]  # unburned fuel carbon escaping, as C1
     # crevice gas oxidised after the flame leaves part of its carbon as CO (Heywood §11.3-11.4)
     if firing:
@@ -903,7 +1068,12 @@ def simulate_point(inputs, params, table, out, trace):
     out[O_PEAK_MEAN_TEMPERATURE_K] = t_max_mean
     out[O_WALL_HEAT_J] = wall_heat
     out[O_WALL_HEAT_FRACTION] = wall_heat / fuel_energy if firing else math.nan
-    if ignited:
+    if ignited and ci:
+        out[O_CA10_DEG_ATDC] = double_wiebe_angle_at_fraction(0.1, theta_start, beta, premixed_duration, duration)
+        out[O_CA50_DEG_ATDC] = double_wiebe_angle_at_fraction(0.5, theta_start, beta, premixed_duration, duration)
+        out[O_CA90_DEG_ATDC] = double_wiebe_angle_at_fraction(0.9, theta_start, beta, premixed_duration, duration)
+        out[O_BURN_DURATION_DEG] = duration
+    elif ignited:
         out[O_CA10_DEG_ATDC] = wiebe_angle_at_fraction(0.1, theta_start, duration)
         out[O_CA50_DEG_ATDC] = wiebe_angle_at_fraction(0.5, theta_start, duration)
         out[O_CA90_DEG_ATDC] = wiebe_angle_at_fraction(0.9, theta_start, duration)
@@ -929,6 +1099,12 @@ def simulate_point(inputs, params, table, out, trace):
     denominator = fuel_energy if firing else max(abs(wall_heat), 1e-12)
     out[O_ENERGY_CLOSURE_ERROR] = (heat_released - work - wall_heat - sensible_change) / denominator
     out[O_EQUILIBRIUM_ITERATIONS] = n_eq_iter
+    soot_g_per_s = soot_kg * exhaust_fraction * cycles_per_s * 1e3
+    out[O_SOOT_G_PER_S] = soot_g_per_s
+    out[O_SOOT_G_PER_KWH] = soot_g_per_s * 3600.0 / (power_w * 1e-3) if (power_w > 0.0 and firing) else math.nan
+    out[O_IGNITION_DELAY_DEG] = delay_deg
+    out[O_PREMIXED_FRACTION] = beta
+    out[O_INJECTION_DURATION_DEG] = injection_deg
     out[O_STATUS] = STATUS_OK
 
 

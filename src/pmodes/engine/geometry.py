@@ -14,6 +14,9 @@ import numpy as np
 from pmodes.jit import njit
 
 
+COMBUSTION_SYSTEMS = ("si", "ci")
+
+
 @dataclass(frozen=True)
 class EngineGeometry:
     """Geometry, valve events and wall state of one engine (all cylinders identical).
@@ -39,8 +42,23 @@ class EngineGeometry:
     crevice_volume_fraction: float = 0.015
     rated_speed_rpm: float = 6000.0
     friction_factor: float = 1.0
+    # combustion system: "si" (spark ignition, premixed charge) or "ci" (direct-injection compression ignition);
+    # the injector fields are used by "ci" only (common-rail nozzle: holes, hole diameter, rail pressure)
+    combustion: str = "si"
+    injector_holes: int = 0
+    injector_hole_diameter_m: float = 0.0
+    rail_pressure_pa: float = 0.0
+    swirl_ratio: float = 0.0  # in-cylinder swirl / crank speed (Woschni C1 term; DI diesels 1.5-2.5)
 
     def __post_init__(self):
+        if self.combustion not in COMBUSTION_SYSTEMS:
+            raise ValueError(f"EngineGeometry.combustion must be one of {COMBUSTION_SYSTEMS}, got {self.combustion!r}")
+        if self.combustion == "ci":
+            for field_name in ("injector_holes", "injector_hole_diameter_m", "rail_pressure_pa"):
+                value = getattr(self, field_name)
+                if not (math.isfinite(value) and value > 0.0):
+                    raise ValueError(f"EngineGeometry.{field_name} must be a positive finite number for a "
+                                     f"compression-ignition engine, got {value!r}")
         for field_name in ("bore_m", "stroke_m", "connecting_rod_m", "wall_temperature_k", "friction_factor"):
             value = getattr(self, field_name)
             if not (math.isfinite(value) and value > 0.0):
@@ -106,7 +124,34 @@ SI_2L_4CYL_PFI = EngineGeometry(
     wall_temperature_k=420.0,
 )
 
-ENGINE_PRESETS = {SI_2L_4CYL_PFI.name: SI_2L_4CYL_PFI}
+# Default "2 L passenger-car diesel": a VW EA288 2.0 TDI-like common-rail engine (bore 81 mm, stroke 95.5 mm,
+# 1.968 L; rod 144 mm; compression ratio 16.5, the EA288's 16.2-16.5; 8-hole nozzle of 0.12 mm holes at up to
+# 1,800-2,000 bar (1,600 bar here); swirl ratio 2; rated at 4,000 rpm; turbocharged through the inlet pressure, no throttle). IVC 25 deg ABDC
+# and EVO 50 deg BBDC are typical of four-valve diesels; T_wall 450 K; flat head with a bowl-in-piston
+# (head area factor 1.3). Sources: VW self-study programme 514 (EA288), Heywood ch. 10.
+CI_2L_4CYL_CR = EngineGeometry(
+    name="ci-2.0L-4cyl-common-rail",
+    bore_m=0.081,
+    stroke_m=0.0955,
+    connecting_rod_m=0.144,
+    n_cylinders=4,
+    compression_ratio=16.5,
+    ivc_deg_atdc=-155.0,
+    evo_deg_atdc=130.0,
+    ivo_deg_atdc=-370.0,
+    evc_deg_atdc=-350.0,
+    wall_temperature_k=450.0,
+    head_area_factor=1.3,
+    crevice_volume_fraction=0.01,
+    rated_speed_rpm=4000.0,
+    combustion="ci",
+    injector_holes=8,
+    injector_hole_diameter_m=0.12e-3,
+    rail_pressure_pa=1.6e8,
+    swirl_ratio=2.0,
+)
+
+ENGINE_PRESETS = {SI_2L_4CYL_PFI.name: SI_2L_4CYL_PFI, CI_2L_4CYL_CR.name: CI_2L_4CYL_CR}
 
 
 def geometry_vector(geometry: EngineGeometry) -> np.ndarray:
