@@ -155,7 +155,8 @@ def _run(args) -> int:
         for cycle in cycles:
             result = drive.simulate(cycle, vehicle, settings, step_deg=args.step_deg)
             first = first or result
-            record = {"vehicle_id": vehicle.vehicle_id, "vehicle_name": vehicle.name, "cycle": result.cycle_name}
+            record = {"vehicle_id": vehicle.vehicle_id, "vehicle_name": vehicle.name, "cycle": result.cycle_name,
+                      "engine": result.maps.engine.name, "fuel": vehicle.fuel}
             record.update({k: _clean(float(result.totals[k])) for k in SUMMARY_KEYS})
             records.append(record)
             if not args.json:

@@ -22,10 +22,13 @@ def add_parser(subparsers) -> None:
     p.add_argument("--internal-egr-fraction", type=float, default=0.03,
                    help="internal EGR from valve timing, mass fraction (the clearance residual is added)")
     p.add_argument("--residual-temperature-k", type=float, default=1000.0, help="residual gas temperature [K]")
-    p.add_argument("--spark-advance-deg", type=float, default=25.0, help="spark timing [deg BTDC]")
+    p.add_argument("--spark-advance-deg", type=float, help="spark timing [deg BTDC] (SI engines; default 25)")
+    p.add_argument("--injection-timing-deg", type=float, help="start of injection [deg BTDC] (diesel engines such "
+                   "as --engine ci-2.0L-4cyl-common-rail, which burn the n-dodecane surrogate; default 6)")
     p.add_argument("--compression-ratio", type=float, help="compression ratio (default: the engine's)")
     p.add_argument("--wall-temperature-k", type=float, help="cylinder wall temperature [K]")
-    p.add_argument("--engine", default="si-2.0L-4cyl-pfi", help="engine preset name")
+    p.add_argument("--engine", default="si-2.0L-4cyl-pfi", help="engine preset name (si-2.0L-4cyl-pfi, "
+                   "ci-2.0L-4cyl-common-rail)")
     p.add_argument("--displacement-l", type=float, help="scale the preset to this displacement [L]")
     p.add_argument("--cylinders", type=int, help="scale the preset to this cylinder count")
     p.add_argument("--step-deg", type=float, default=1.0, help="crank-angle step [deg]")
@@ -35,11 +38,12 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> int:
     from pmodes.engine import ENGINE_PRESETS, air_mass_for_inlet_pressure, simulate_trace
-    from pmodes.thermo.fuel import ISO_OCTANE
+    from pmodes.thermo.fuel import ISO_OCTANE, N_DODECANE
 
     if args.engine not in ENGINE_PRESETS:
         raise SystemExit(f"--engine {args.engine!r} is unknown; choose one of {sorted(ENGINE_PRESETS)}")
     engine = ENGINE_PRESETS[args.engine]
+    fuel = N_DODECANE if engine.combustion == "ci" else ISO_OCTANE
     if args.displacement_l is not None or args.cylinders is not None:
         engine = engine.scaled(args.displacement_l or engine.displacement_l, args.cylinders)
     p_in = args.inlet_pressure_kpa * 1e3
@@ -50,7 +54,7 @@ def run(args) -> int:
     if args.fuel_mass_mg is not None:
         fuel_mass = args.fuel_mass_mg * 1e-6
     else:
-        fuel_mass = args.phi * air_mass / ISO_OCTANE.stoichiometric_afr()
+        fuel_mass = args.phi * air_mass / fuel.stoichiometric_afr()
     try:
         outputs, trace = simulate_trace(
             rpm=args.rpm,
@@ -61,10 +65,12 @@ def run(args) -> int:
             inlet_pressure_pa=p_in,
             inlet_temperature_k=args.inlet_temperature_k,
             spark_advance_deg_btdc=args.spark_advance_deg,
+            injection_timing_deg_btdc=args.injection_timing_deg,
             compression_ratio=args.compression_ratio if args.compression_ratio is not None else engine.compression_ratio,
             wall_temperature_k=args.wall_temperature_k if args.wall_temperature_k is not None else engine.wall_temperature_k,
             residual_temperature_k=args.residual_temperature_k,
             engine=engine,
+            fuel=fuel,
             step_deg=args.step_deg,
         )
     except ValueError as exc:
