@@ -1,7 +1,9 @@
 """Engine-core speed: a batch of 1,500 varied operating points through the full model (equilibrium, NO, CO).
 
 Prints the figures; with ``--json`` the last line is a JSON object with ``us_per_point`` (median wall
-microseconds per operating point on one core), ``us_per_point_2_threads`` and ``compile_s``.
+microseconds per operating point on one core), ``us_per_point_2_threads`` and ``compile_s``, and
+``diesel_us_per_point`` (the same for 1,500 varied points of the compression-ignition preset: double Wiebe,
+diffusion-flame NO elements, soot).
 Target (issue 2): at most 500 us per point on one core (the paper's simulator: ~0.5 s per point).
 """
 
@@ -58,6 +60,33 @@ def varied_points(n: int, seed: int):
     )
 
 
+def varied_diesel_points(n: int, seed: int):
+    """Varied operating points of the diesel preset (idle to full load, boost, timing, compression ratio)."""
+    import numpy as np
+
+    from pmodes.engine import CI_2L_4CYL_CR, air_mass_for_inlet_pressure
+    from pmodes.thermo import N_DODECANE
+
+    rng = np.random.default_rng(seed)
+    p_in = rng.uniform(98e3, 240e3, n)
+    t_in = rng.uniform(290.0, 330.0, n)
+    air = air_mass_for_inlet_pressure(CI_2L_4CYL_CR, p_in, t_in)
+    phi = rng.uniform(0.1, 0.75, n)
+    return dict(
+        rpm=rng.uniform(800.0, 4200.0, n),
+        air_mass_kg=air,
+        fuel_mass_kg=phi * air / N_DODECANE.stoichiometric_afr(),
+        inlet_pressure_pa=p_in,
+        inlet_temperature_k=t_in,
+        injection_timing_deg_btdc=rng.uniform(-4.0, 16.0, n),
+        internal_egr_fraction=rng.uniform(0.0, 0.1, n),
+        specific_humidity_kg_per_kg=rng.uniform(0.0, 0.015, n),
+        compression_ratio=rng.uniform(14.5, 18.5, n),
+        engine=CI_2L_4CYL_CR,
+        fuel=N_DODECANE,
+    )
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=1500)
@@ -97,6 +126,15 @@ def main(argv=None) -> int:
     one, result = timed(1)
     two, _ = timed(min(2, numba.config.NUMBA_NUM_THREADS))
     motored, _ = timed(1, fuelled=False)
+    numba.set_num_threads(1)
+    diesel = varied_diesel_points(args.points, args.seed)
+    simulate(**{k: (v[:2] if hasattr(v, "shape") else v) for k, v in diesel.items()})
+    diesel_runs = []
+    for _ in range(args.repeats):
+        t = time.perf_counter()
+        diesel_result = simulate(**diesel)
+        diesel_runs.append((time.perf_counter() - t) / args.points * 1e6)
+    assert not diesel_result["failed"].any()
     figures = {
         "points": args.points,
         "repeats": args.repeats,
@@ -108,6 +146,8 @@ def main(argv=None) -> int:
         "cached_first_call_s": cached_first_call_s,
         "import_s": import_s,
         "mean_equilibrium_iterations_per_point": float(np.mean(result["equilibrium_iterations"])),
+        "diesel_us_per_point": statistics.median(diesel_runs),
+        "diesel_mean_equilibrium_iterations_per_point": float(np.mean(diesel_result["equilibrium_iterations"])),
         "load_average_1min": os.getloadavg()[0],
     }
     print(f"engine_cycle: {args.points} varied points, median of {args.repeats} runs")
