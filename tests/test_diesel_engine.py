@@ -189,3 +189,24 @@ def test_si_engine_refuses_an_injection_timing_and_a_ci_preset_needs_its_injecto
         replace(ENGINE, injector_holes=0)
     with pytest.raises(ValueError, match="combustion"):
         replace(ENGINE, combustion="hcci")
+
+
+def test_any_chonz_fuel_runs_in_the_diesel_engine_with_its_cetane_number():
+    """An ethanol-diesel blend (10 % ethanol by mass, 'e-diesel') as a C_c H_h O_o fuel with its heating value."""
+    from pmodes.thermo import Fuel
+
+    # per kg of blend: 0.9 kg C12H26 + 0.1 kg C2H5OH -> mol of C, H, O, and LHV by mass (44.1 / 26.8 MJ/kg)
+    n_dod, n_eth = 0.9 / 0.170338, 0.1 / 0.046069
+    c, h, o = 12 * n_dod + 2 * n_eth, 26 * n_dod + 6 * n_eth, n_eth
+    blend = Fuel.from_lhv("e-diesel-10", c / c * 12.0, h / c * 12.0, o / c * 12.0, 0.9 * 44.1e6 + 0.1 * 26.8e6)
+    air = air_mass_for_inlet_pressure(ENGINE, 1.5e5, 310.0)
+    common = dict(inlet_pressure_pa=1.5e5, inlet_temperature_k=310.0, injection_timing_deg_btdc=4.0,
+                  engine=ENGINE, fuel=blend)
+    fuel_mass = 0.45 * air / blend.stoichiometric_afr()
+    base = simulate(2000.0, air, fuel_mass, cetane_number=50.0, **common)
+    low = simulate(2000.0, air, fuel_mass, cetane_number=42.0, **common)
+    assert not base["failed"].any() and abs(base["energy_closure_error"][0]) < 1e-6
+    assert low["ignition_delay_deg"][0] > base["ignition_delay_deg"][0]
+    assert 0.3 < base["brake_efficiency"][0] < 0.5 and base["soot_g_per_s"][0] > 0.0
+    with pytest.raises(ValueError, match="cetane_number = 500"):
+        simulate(2000.0, air, fuel_mass, cetane_number=500.0, **common)

@@ -79,8 +79,16 @@ def rated_exhaust_flow_kg_per_s(engine: EngineGeometry, fuel: Fuel) -> float:
 
 
 def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_OCTANE, *, step_deg: float = 1.0,
-                      n_slices: int = 4, chemistry_substeps: int = 2) -> np.ndarray:
-    """The PARAM_FIELDS vector of one engine and fuel (typed parameters for the kernels)."""
+                      n_slices: int = 4, chemistry_substeps: int = 2, cetane_number: float | None = None) -> np.ndarray:
+    """The PARAM_FIELDS vector of one engine and fuel (typed parameters for the kernels).
+
+    ``cetane_number`` (CI engines) overrides :data:`CETANE_NUMBERS` of the fuel (any C_c H_h O_o fuel, e.g. an
+    ethanol-diesel blend built with :meth:`pmodes.thermo.Fuel.from_lhv`, needs its own).
+    """
+    if cetane_number is None:
+        cetane_number = CETANE_NUMBERS.get(fuel.name, DEFAULT_CETANE_NUMBER)
+    elif not (isinstance(cetane_number, (int, float)) and 5.0 <= cetane_number <= 120.0):
+        raise ValueError(f"cetane_number = {cetane_number!r} is not allowed: a number within 5-120")
     if not (0.05 <= step_deg <= 5.0):
         raise ValueError(f"step_deg must be within 0.05-5 deg, got {step_deg!r}")
     if not (1 <= int(n_slices) <= 64):
@@ -92,7 +100,7 @@ def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_
     density, latent = LIQUID_FUEL_PROPERTIES.get(fuel.name, DEFAULT_LIQUID_FUEL_PROPERTIES)
     values = {
         "combustion_mode": cycle.COMBUSTION_CI if ci else cycle.COMBUSTION_SI,
-        "cetane_number": CETANE_NUMBERS.get(fuel.name, DEFAULT_CETANE_NUMBER),
+        "cetane_number": float(cetane_number),
         "rail_pressure_pa": engine.rail_pressure_pa,
         "injector_holes": float(engine.injector_holes),
         "injector_hole_diameter_m": engine.injector_hole_diameter_m,
@@ -256,6 +264,7 @@ def simulate(
     step_deg: float = 1.0,
     n_slices: int = 4,
     chemistry_substeps: int = 2,
+    cetane_number: float | None = None,
     raise_on_failure: bool = True,
 ) -> dict[str, np.ndarray]:
     """Simulate a batch of closed SI engine cycles, one per operating point.
@@ -289,6 +298,8 @@ def simulate(
         Engine geometry preset and fuel.
     step_deg, n_slices, chemistry_substeps
         Crank-angle step of the RK4 integration, number of burned-gas elements, NO sub-steps per step.
+    cetane_number : float, optional
+        CI engines: the fuel's cetane number in the ignition delay (default :data:`CETANE_NUMBERS`).
 
     Returns
     -------
@@ -311,7 +322,7 @@ def simulate(
     )
     _validate_phi(inputs, fuel, engine)
     params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
-                               chemistry_substeps=chemistry_substeps)
+                               chemistry_substeps=chemistry_substeps, cetane_number=cetane_number)
     return run_kernel(inputs, params, fuel_table(fuel), raise_on_failure=raise_on_failure)
 
 
@@ -339,6 +350,7 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     step_deg = kwargs.pop("step_deg", 1.0)
     n_slices = kwargs.pop("n_slices", 4)
     chemistry_substeps = kwargs.pop("chemistry_substeps", 2)
+    cetane_number = kwargs.pop("cetane_number", None)
     kwargs.setdefault("compression_ratio", engine.compression_ratio)
     kwargs.setdefault("wall_temperature_k", engine.wall_temperature_k)
     kwargs["spark_advance_deg_btdc"] = combustion_timing(engine, kwargs.get("spark_advance_deg_btdc"),
@@ -353,7 +365,7 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
         raise ValueError("simulate_trace takes one operating point")
     _validate_phi(inputs, fuel, engine)
     params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
-                               chemistry_substeps=chemistry_substeps)
+                               chemistry_substeps=chemistry_substeps, cetane_number=cetane_number)
     ivc = params[cycle.PAR["ivc_deg_atdc"]]
     evo = params[cycle.PAR["evo_deg_atdc"]]
     n_steps = int(math.ceil((evo - ivc) / step_deg - 1e-9))

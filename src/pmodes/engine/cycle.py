@@ -702,13 +702,16 @@ def simulate_point(inputs, params, table, out, trace):
         dtheta = dtheta_deg * DEG
         dt_s = dtheta / omega_rad_s
         # ignition: the burn duration from the spark-time unburned state
-        if ci and firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
+        if firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
             ignited = True
+            if not ci:  # SI: the burn duration from the spark-time unburned state
+                # water mole fraction of the fresh charge, weighted (physics.md §6)
+                x_h2o_fresh = (m_water / MOLAR_MASS_KG_PER_MOL[I_H2O]) / n_u_total_with_fuel
+                dilution = x_res + 1.35 * x_h2o_fresh
+                duration = burn_duration_deg(rpm, phi, t, p, dilution, phi_m, b_m, b_phi)
             t_u = t
-            # the mean burned zone: the whole charge's lean products (no dissociation at its temperature)
-            for j in range(N_PRODUCTS):
-                x_b_eq[j] = x_res_gas[j]
-            # the diffusion flame seeds the elements' composition
+            # products at the adiabatic flame temperature seed the burned-gas elements (SI: of the whole charge;
+            # CI: of the diffusion flame)
             t_ad = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u) + h_elem_extra, b_elem,
                                       p, eq_state, x_seed, 2500.0, 2500.0)
             t_b_solved = t_ad
@@ -717,29 +720,13 @@ def simulate_point(inputs, params, table, out, trace):
                 out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
                 return
             t_b = t_ad
+            # the burned zone: the flame products (SI), or the whole charge's lean products (CI: no dissociation
+            # at the mean burned-zone temperature of a lean diesel)
+            for j in range(N_PRODUCTS):
+                x_b_eq[j] = x_res_gas[j] if ci else x_seed[j]
             n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
             for j in range(N_PRODUCTS):
                 n_b_vec[j] = n_b_total * x_b_eq[j]
-            accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
-        elif firing and (not ignited) and theta_deg + dtheta_deg > theta_start:
-            # water mole fraction of the fresh charge, weighted (physics.md §6)
-            x_h2o_fresh = (m_water / MOLAR_MASS_KG_PER_MOL[I_H2O]) / n_u_total_with_fuel
-            dilution = x_res + 1.35 * x_h2o_fresh
-            duration = burn_duration_deg(rpm, phi, t, p, dilution, phi_m, b_m, b_phi)
-            ignited = True
-            t_u = t
-            # burned products at the adiabatic flame temperature seed the burned-gas composition
-            t_ad = _flame_temperature(table, _reactant_enthalpy_over_r(table, reactants, t_u), b_u, p, eq_state, x_b_eq, 2500.0, 2500.0)
-            t_b_solved = t_ad
-            p_b_solved = p
-            if not (t_ad > 0.0):
-                out[O_STATUS] = STATUS_EQUILIBRIUM_FAILED
-                return
-            t_b = t_ad
-            n_b_total = _total_moles_from_fractions(b_u, x_b_eq)
-            for j in range(N_PRODUCTS):
-                n_b_vec[j] = n_b_total * x_b_eq[j]
-                x_seed[j] = x_b_eq[j]
             accumulate_product_coefficients(table, n_b_vec, c_b_low, c_b_high)
 
         # ---- RK4 on (U, W, Q_w) ------------------------------------------------------------------------
