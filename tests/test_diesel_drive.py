@@ -160,3 +160,18 @@ def test_campaign_cli_lists_the_diesel_datasets(capsys):
     assert main(["campaign", "--engine", "diesel", "--list", "--json"]) == 0
     sizes = json.loads(capsys.readouterr().out)
     assert sizes["train-data-1"] == 64
+
+
+def test_engine_only_dyno_trace_of_a_diesel_vehicle_runs_the_diesel_engine():
+    from pmodes.vehicle import DynoTrace
+
+    n = 12
+    trace = DynoTrace(name="dyno", time_s=np.arange(n, dtype=float), engine_speed_rpm=np.linspace(800.0, 3500.0, n),
+                      fuel_flow_g_per_s=np.linspace(0.1, 4.0, n), air_fuel_ratio=None, inlet_pressure_pa=None,
+                      source="test")
+    r = drive.simulate(trace, load_vehicle(DIESEL_ID))
+    s = r.series
+    np.testing.assert_allclose(s["fuel_flow_g_per_s"], trace.fuel_flow_g_per_s, rtol=1e-9)
+    assert np.all(np.diff(s["brake_torque_nm"]) > 0.0)
+    assert s["inlet_pressure_pa"][0] > 0.9 * ecu.NOMINAL.ambient_pressure_pa  # unthrottled
+    assert s["inlet_pressure_pa"][-1] > 1.3 * ecu.NOMINAL.ambient_pressure_pa  # boosted

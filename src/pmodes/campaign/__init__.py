@@ -4,13 +4,22 @@ Public API
     :func:`build_dataset` (simulate a dataset, resuming, and merge it into ``DIR/NAME.h5``),
     :func:`read_dataset`, :func:`list_datasets`, :func:`dataset_cases`, :func:`case_from_id`,
     :func:`case_id_of`, :func:`select`, :func:`estimate_campaign`, :func:`simulate_case`, :func:`load_config`,
-    :class:`Case`, :class:`CaseOptions`, :class:`Grid`.
+    :class:`Case`, :class:`CaseOptions`, :class:`Grid`; :func:`parameter_names` (the swept parameters of an
+    engine: ``"si"`` or ``"diesel"``, chosen by ``engine`` in the configuration or ``load_config(..., engine=)``).
 
 Importing this package imports neither the drive simulator nor mpi4py; both load when first needed.
 """
 
 from pmodes.campaign.cases import CaseOptions, simulate_case, unit_of
-from pmodes.campaign.config import PARAMETERS, PHYSICAL_BOUNDS, CampaignConfigError, load_config
+from pmodes.campaign.config import (
+    DIESEL_PARAMETERS,
+    ENGINES,
+    PARAMETERS,
+    PHYSICAL_BOUNDS,
+    CampaignConfigError,
+    load_config,
+    parameter_names,
+)
 from pmodes.campaign.design import (
     Case,
     Grid,
@@ -27,8 +36,9 @@ from pmodes.campaign.runner import CampaignError, build_dataset, estimate_campai
 from pmodes.campaign.store import FORMAT_VERSION, StoreError, read_dataset
 
 __all__ = [
-    "Case", "CaseOptions", "CampaignConfigError", "CampaignError", "EXECUTORS", "FORMAT_VERSION", "Grid",
+    "Case", "CaseOptions", "CampaignConfigError", "CampaignError", "DIESEL_PARAMETERS", "ENGINES", "EXECUTORS",
+    "FORMAT_VERSION", "Grid",
     "PARAMETERS", "PHYSICAL_BOUNDS", "Selection", "StoreError", "UnknownDatasetError", "build_dataset",
     "case_from_id", "case_id_of", "dataset_cases", "estimate_campaign", "list_datasets", "load_config",
-    "read_dataset", "run_cases", "select", "simulate_case", "unit_of",
+    "parameter_names", "read_dataset", "run_cases", "select", "simulate_case", "unit_of",
 ]
