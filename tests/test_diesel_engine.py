@@ -210,3 +210,12 @@ def test_any_chonz_fuel_runs_in_the_diesel_engine_with_its_cetane_number():
     assert 0.3 < base["brake_efficiency"][0] < 0.5 and base["soot_g_per_s"][0] > 0.0
     with pytest.raises(ValueError, match="cetane_number = 500"):
         simulate(2000.0, air, fuel_mass, cetane_number=500.0, **common)
+
+
+def test_halving_the_crank_angle_step_changes_torque_below_0_2_percent_and_no_and_soot_below_6_percent():
+    kwargs = dict(inlet_pressure_pa=np.array([1.1e5, 1.5e5, 2.2e5]), phi=np.array([0.3, 0.45, 0.72]))
+    coarse = run(step_deg=1.0, n_slices=8, **kwargs)
+    fine = run(step_deg=0.5, n_slices=8, **kwargs)
+    assert np.all(np.abs(fine["brake_torque_nm"] / coarse["brake_torque_nm"] - 1.0) < 0.002)
+    assert np.all(np.abs(fine["no_ppm"] / coarse["no_ppm"] - 1.0) < 0.06)
+    assert np.all(np.abs(fine["soot_g_per_s"] / coarse["soot_g_per_s"] - 1.0) < 0.06)

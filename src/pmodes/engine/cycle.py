@@ -839,6 +839,10 @@ def simulate_point(inputs, params, table, out, trace):
                     h_reactants = _reactant_enthalpy_over_r(table, reactants, t_u) + h_elem_extra
                     t_k0 = _flame_temperature(table, h_reactants, b_elem, p_new, slice_state[k], x_work, t_b, t_warm)
                     slice_theta_born[k] = theta_deg
+                    if ci and x_b > x_b_start:
+                        # born where x_b crossed the element's mid-point within this step (linear in theta)
+                        crossing = ((k + 0.5) / n_slices - x_b_start) / (x_b - x_b_start)
+                        slice_theta_born[k] = theta_deg - dtheta_deg * (1.0 - min(max(crossing, 0.0), 1.0))
                     slice_t_solved[k] = t_k0
                     slice_p_solved[k] = p_new
                     if not (t_k0 > 0.0):
@@ -862,9 +866,15 @@ def simulate_point(inputs, params, table, out, trace):
                 if not slice_born[k]:
                     continue
                 dilution = 1.0  # the element's present mass over its final mass
+                dt_chem = dt_s
                 if ci:
-                    # diffusion-flame gas mixes into the lean mean burned zone (e-folding mixing_deg)
-                    w_mix = math.exp(-(theta_deg - slice_theta_born[k]) / mixing_deg)
+                    # diffusion-flame gas mixes into the lean mean burned zone (e-folding mixing_deg); the element
+                    # reacts for the part of the step since its birth, at the midpoint of that interval (its
+                    # temperature falls fast by mixing, so an end-of-step value would be first order)
+                    age_deg = theta_deg - slice_theta_born[k]
+                    reacting_deg = min(dtheta_deg, age_deg)
+                    dt_chem = reacting_deg * DEG / omega_rad_s
+                    w_mix = math.exp(-(age_deg - 0.5 * reacting_deg) / mixing_deg)
                     t_k = t_b + (slice_shape_t[k] - t_b) * w_mix
                     dilution = f0_element + (1.0 - f0_element) * (1.0 - w_mix)
                 else:
@@ -893,11 +903,11 @@ def simulate_point(inputs, params, table, out, trace):
                 r1, r23, no_eq = zeldovich_rates(t_k, p_new, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH])
                 # slice_no, slice_co: mol per kg of the element's final mass (local = that / dilution)
                 no_conc = slice_no[k] / dilution * rho * 1e-6  # mol/cm^3
-                no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_s, n_sub)
+                no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_chem, n_sub)
                 slice_no[k] = no_conc * dilution / (rho * 1e-6)
                 if t_k >= CO_FREEZE_K:
                     rate = co_relaxation_rate_per_s(t_k, p_new, x_work[I_OH], x_work[I_O2])
-                    slice_co[k] = co_step(slice_co[k] / dilution, x_work[I_CO] / mw, rate, dt_s) * dilution
+                    slice_co[k] = co_step(slice_co[k] / dilution, x_work[I_CO] / mw, rate, dt_chem) * dilution
             # the burned zone's composition (for its energy) is the mole-weighted mean of its elements (SI; the CI
             # elements hold the diffusion-flame mixture, so the CI mean zone keeps the lean products)
             if n_born > 0 and not ci:

@@ -8,8 +8,8 @@
   k_Z = 21.3 exp(4,100/RT); x = 1/(1 + k_T/(k_B p_O2));
   w = 12 [k_A p_O2 x/(1 + k_Z p_O2) + k_B p_O2 (1 - x)] g/(cm^2 s); for spherical particles of density
   rho_s = 2.0 g/cm^3 and diameter D_s = 25 nm, dm_so/dt = (6/(rho_s D_s)) m_s w.
-- The step m_s <- (m_s + dt formation)/(1 + dt k_ox) is implicit in the oxidation, so it is stable at any
-  crank-angle step.
+- The step solves dm_s/dt = F - k_ox m_s exactly for the step's F and k_ox (the exponential relaxation to
+  F/k_ox), so it is stable and accurate at any crank-angle step, however fast the oxidation.
 """
 
 from __future__ import annotations
@@ -55,5 +55,9 @@ def hiroyasu_formation_kg_per_s(fuel_vapour_kg, pressure_bar, temperature_k, for
 
 @njit
 def soot_step(soot_kg, formation_kg_per_s, oxidation_per_s, dt_s):
-    """Soot mass after one step: formation explicit, oxidation implicit [kg]."""
-    return (soot_kg + dt_s * formation_kg_per_s) / (1.0 + dt_s * oxidation_per_s)
+    """Soot mass after one step [kg]: dm/dt = F - k m solved exactly for F, k constant over the step."""
+    kdt = oxidation_per_s * dt_s
+    if kdt < 1e-12:
+        return soot_kg + dt_s * formation_kg_per_s
+    decay = math.exp(-kdt)
+    return soot_kg * decay + formation_kg_per_s / oxidation_per_s * (1.0 - decay)
