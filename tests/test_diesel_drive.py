@@ -100,7 +100,7 @@ def test_timing_offsets_must_match_the_engine():
 
 
 def test_drive_cli_picks_the_diesel_engine_from_the_vehicle_row(capsys):
-    assert main(["drive", "--cycle", "hwfet", "--vehicle-id", DIESEL_ID, "--injection-offset-deg", "1",
+    assert main(["drive", "--cycle", "hwfet", "--vehicle", DIESEL_ID, "--injection-offset-deg", "1",
                  "--step-deg", "3", "--json"]) == 0
     records = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert len(records) == 1

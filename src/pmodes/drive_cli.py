@@ -34,7 +34,7 @@ def add_parser(subparsers) -> None:
                      help="engine dyno trace: time_s,rpm,fuel_flow_g_per_s[,air_fuel_ratio,inlet_pressure_pa]")
     p.add_argument("--vehicle-file", metavar="VEHICLES.csv", help="vehicle file (format of vehicles.csv); "
                    "default the bundled vehicles")
-    p.add_argument("--vehicle-id", action="append", metavar="ID",
+    p.add_argument("--vehicle-id", "--vehicle", dest="vehicle_id", action="append", metavar="ID",
                    help="vehicle id (repeatable; default: all rows of --vehicle-file, else the default vehicle)")
     p.add_argument("--spark-offset-deg", type=float, default=0.0, help="spark offset from the ECU map [deg] "
                    "(gasoline vehicles)")
@@ -163,7 +163,8 @@ def _run(args) -> int:
                 t = result.totals
                 print(f"{vehicle.vehicle_id:<36} {result.cycle_name:<14} {t['distance_km']:7.2f} km "
                       f"{t['fuel_l_per_100km']:6.2f} L/100km {t['mpg']:6.1f} mpg  CO2 {t['co2_g_per_km']:6.1f} "
-                      f"NO {t['no_g_per_km']:6.3f} CO {t['co_g_per_km']:6.3f} HC {t['hc_g_per_km']:6.3f} g/km")
+                      f"NO {t['no_g_per_km']:6.3f} CO {t['co_g_per_km']:6.3f} HC {t['hc_g_per_km']:6.3f} "
+                      f"soot {t['soot_g_per_km']:6.4f} g/km")
     if args.json:
         print(json.dumps(records))
     if args.series_out and first is not None:
