@@ -49,7 +49,8 @@ def test_a_diesel_vehicle_row_is_driven_with_the_diesel_engine(diesel_run):
 def test_gasoline_rows_keep_the_spark_ignition_engine():
     r = drive.simulate(short_cycle(60))
     assert r.maps.combustion == "si" and "spark_advance_deg_btdc" in r.series
-    assert np.all(r.series["soot_g_per_s"] == 0.0)
+    assert "soot_g_per_s" not in r.series and r.totals["soot_g_per_km"] == 0.0
+    assert set(r.series) == set(drive.SERIES_COLUMNS)  # SI datasets keep exactly their columns
 
 
 def test_diesel_ecu_is_unthrottled_fuel_led_and_boosted():

@@ -128,10 +128,10 @@ ENGINE_OUTPUT_COLUMNS = (
     "hc_ppm_c1", "co2_percent", "no_g_per_s", "co_g_per_s", "hc_g_per_s", "co2_g_per_s",
     "peak_pressure_bar", "peak_pressure_angle_deg_atdc", "peak_burned_temperature_k", "peak_mean_temperature_k",
     "evo_temperature_k", "wall_heat_j", "wall_heat_fraction", "ca10_deg_atdc", "ca50_deg_atdc", "ca90_deg_atdc",
-    "burn_duration_deg", "soot_g_per_s",
+    "burn_duration_deg",
 )
-#: Engine-core outputs added to the series of diesel vehicles.
-DIESEL_OUTPUT_COLUMNS = ("ignition_delay_deg", "premixed_fraction", "injection_duration_deg")
+#: Engine-core outputs added to the series of diesel vehicles (SI series keep their columns: soot is 0 there).
+DIESEL_OUTPUT_COLUMNS = ("soot_g_per_s", "ignition_delay_deg", "premixed_fraction", "injection_duration_deg")
 DRIVE_COLUMNS = (
     "time_s", "speed_mps", "gear", "rpm", "torque_demand_nm", "load_fraction", "throttle_or_boost_ratio",
     "inlet_temperature_k", "specific_humidity_kg_per_kg", "external_egr_fraction", "commanded_egr_fraction",
@@ -564,7 +564,8 @@ def _totals(series, cycle, driveline, fuel: Fuel, ci: bool = False) -> dict:
         "n_shifts": float(np.sum(np.diff(series["gear"][series["gear"] > 0]) != 0)) if series["gear"].size else 0.0,
     }
     for species in ("co2", "no", "co", "hc", "soot"):
-        grams = float(np.sum(series[f"{species}_g_per_s"]) * dt)
+        column = f"{species}_g_per_s"
+        grams = float(np.sum(series[column]) * dt) if column in series else 0.0  # SI series carry no soot
         totals[f"{species}_g"] = grams
         totals[f"{species}_g_per_km"] = grams / distance_km if distance_km > 0 else math.nan
     for name in ML_TARGET_COLUMNS:
