@@ -335,7 +335,8 @@ class EcuMaps:
         """Inverse of :meth:`inlet_pressure_for_load` (clipped to [0, 1])."""
         p_max = self.max_inlet_pressure(rpm) * (ambient_pressure_pa / NOMINAL.ambient_pressure_pa)
         p_min = np.minimum(self._min_inlet_pressure(ambient_pressure_pa), p_max)
-        return np.clip((np.asarray(inlet_pressure_pa, dtype=float) - p_min) / (p_max - p_min), 0.0, 1.0)
+        # (an unboosted diesel has p_max = p_min: its load is not the inlet pressure, u = 0 then)
+        return np.clip((np.asarray(inlet_pressure_pa, dtype=float) - p_min) / np.maximum(p_max - p_min, 1e-9), 0.0, 1.0)
 
     def to_arrays(self) -> dict:
         names = ("rpm_grid", "load_grid", "max_inlet_pressure_pa", "inlet_pressure_pa", "spark_advance_deg_btdc",
