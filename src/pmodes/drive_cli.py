@@ -20,7 +20,7 @@ import math
 import sys
 
 SUMMARY_KEYS = ("distance_km", "fuel_kg", "fuel_l_per_100km", "mpg", "co2_g_per_km", "no_g_per_km", "co_g_per_km",
-                "hc_g_per_km", "duration_s", "torque_limited_s", "fuel_cutoff_s")
+                "hc_g_per_km", "soot_g_per_km", "duration_s", "torque_limited_s", "fuel_cutoff_s")
 
 
 def add_parser(subparsers) -> None:
@@ -34,9 +34,13 @@ def add_parser(subparsers) -> None:
                      help="engine dyno trace: time_s,rpm,fuel_flow_g_per_s[,air_fuel_ratio,inlet_pressure_pa]")
     p.add_argument("--vehicle-file", metavar="VEHICLES.csv", help="vehicle file (format of vehicles.csv); "
                    "default the bundled vehicles")
-    p.add_argument("--vehicle-id", action="append", metavar="ID",
+    p.add_argument("--vehicle-id", "--vehicle", dest="vehicle_id", action="append", metavar="ID",
                    help="vehicle id (repeatable; default: all rows of --vehicle-file, else the default vehicle)")
-    p.add_argument("--spark-offset-deg", type=float, default=0.0, help="spark offset from the ECU map [deg]")
+    p.add_argument("--spark-offset-deg", type=float, default=0.0, help="spark offset from the ECU map [deg] "
+                   "(gasoline vehicles)")
+    p.add_argument("--injection-offset-deg", type=float, default=0.0, help="start-of-injection offset from the "
+                   "diesel ECU map [deg, + = earlier] (diesel vehicles: a row whose fuel is diesel is driven with "
+                   "the diesel engine)")
     p.add_argument("--gear-ratio-scale", type=float, default=1.0, help="scale of every gear ratio [-]")
     p.add_argument("--ambient-temperature-k", type=float, default=298.15, help="ambient temperature [K]")
     p.add_argument("--relative-humidity", type=float, default=0.5, help="relative humidity [-]")
@@ -117,7 +121,7 @@ def _run(args) -> int:
     from pmodes.vehicle import load_cycle, load_vehicles, read_cycle_csv, read_dyno_trace_csv, read_vehicles_csv
 
     settings = drive.DriveSettings(
-        spark_offset_deg=args.spark_offset_deg, gear_ratio_scale=args.gear_ratio_scale,
+        spark_offset_deg=args.spark_offset_deg, injection_offset_deg=args.injection_offset_deg, gear_ratio_scale=args.gear_ratio_scale,
         ambient_temperature_k=args.ambient_temperature_k, relative_humidity=args.relative_humidity,
         internal_egr_fraction=args.internal_egr_fraction, compression_ratio=args.compression_ratio,
         ambient_pressure_pa=args.ambient_pressure_pa, shift_mode=args.shift_mode,
@@ -151,14 +155,16 @@ def _run(args) -> int:
         for cycle in cycles:
             result = drive.simulate(cycle, vehicle, settings, step_deg=args.step_deg)
             first = first or result
-            record = {"vehicle_id": vehicle.vehicle_id, "vehicle_name": vehicle.name, "cycle": result.cycle_name}
+            record = {"vehicle_id": vehicle.vehicle_id, "vehicle_name": vehicle.name, "cycle": result.cycle_name,
+                      "engine": result.maps.engine.name, "fuel": vehicle.fuel}
             record.update({k: _clean(float(result.totals[k])) for k in SUMMARY_KEYS})
             records.append(record)
             if not args.json:
                 t = result.totals
                 print(f"{vehicle.vehicle_id:<36} {result.cycle_name:<14} {t['distance_km']:7.2f} km "
                       f"{t['fuel_l_per_100km']:6.2f} L/100km {t['mpg']:6.1f} mpg  CO2 {t['co2_g_per_km']:6.1f} "
-                      f"NO {t['no_g_per_km']:6.3f} CO {t['co_g_per_km']:6.3f} HC {t['hc_g_per_km']:6.3f} g/km")
+                      f"NO {t['no_g_per_km']:6.3f} CO {t['co_g_per_km']:6.3f} HC {t['hc_g_per_km']:6.3f} "
+                      f"soot {t['soot_g_per_km']:6.4f} g/km")
     if args.json:
         print(json.dumps(records))
     if args.series_out and first is not None:
