@@ -24,8 +24,8 @@ CONF = Path(__file__).resolve().parents[1] / "conf" / "dataset" / "paper.yaml"
 def _columns():
     from omegaconf import OmegaConf
 
-    cfg = OmegaConf.load(CONF)
-    return list(cfg.inputs), list(cfg.targets)
+    cfg = OmegaConf.create({"simulator": {"timing_column": "spark_advance_deg_btdc"}, "dataset": OmegaConf.load(CONF)})
+    return list(cfg.dataset.inputs), list(cfg.dataset.targets)
 
 
 def ml_standin(case, options):

@@ -64,7 +64,7 @@ def test_every_option_of_the_other_groups_composes_and_builds(group, tmp_path):
         # the campaign's own validation of what these groups configure
         assert isinstance(data.case_options(cfg.simulator, cfg.vehicle), CaseOptions)
         assert callable(data.simulator_fn(cfg.simulator))
-        resolved = load_config(data.campaign_config(cfg.sampling) or None)
+        resolved = load_config(data.campaign_config(cfg.sampling, cfg.simulator.engine) or None)
         for name in [cfg.dataset.train, *cfg.dataset.test.values(), cfg.transfer.dataset]:
             assert len(select(name, resolved)) > 0
         assert len(cfg.dataset.inputs) == 10 and len(cfg.dataset.targets) == 5
@@ -146,6 +146,19 @@ def test_dataset_columns_mirror_pmodes_drive():
     cfg = compose_config()
     assert list(cfg.dataset.inputs) == list(drive.ML_INPUT_COLUMNS)
     assert list(cfg.dataset.targets) == list(drive.ML_TARGET_COLUMNS)
+
+
+def test_simulator_diesel_switches_the_campaign_and_the_timing_input():
+    drive = pytest.importorskip("pmodes.drive")
+    from pmodes.campaign import load_config, parameter_names
+
+    cfg = compose_config(["simulator=diesel"])
+    assert list(cfg.dataset.inputs) == list(drive.DIESEL_ML_INPUT_COLUMNS)
+    resolved = load_config(data.campaign_config(cfg.sampling, cfg.simulator.engine))
+    assert resolved["engine"] == "diesel"
+    assert set(resolved["levels"]) == set(parameter_names("diesel"))
+    # the SI configuration carries no engine key, so SI dataset cache keys did not change with the diesel
+    assert "engine" not in data.campaign_config(compose_config().sampling, "si")
 
 
 def test_artifacts_of_a_sqlite_store_sit_next_to_the_database(tmp_path):

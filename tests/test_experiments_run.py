@@ -185,3 +185,18 @@ def test_analysis_tables_from_the_sweep(study, lm_run):
     assert len(analysis.runs("sweep", study["uri"], tags={"maltese.model": "knn"})) == 2
     with pytest.raises(KeyError):
         analysis.runs("no-such-study", study["uri"])
+
+
+def test_diesel_study_runs_on_real_pmodes_data(tmp_path):
+    """simulator=diesel end to end: the real diesel campaign (2 cases x 30 s per dataset) and a linear model."""
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    run(compose_config(["simulator=diesel", "model=lm", "dataset.limit=2", "simulator.duration_s=30",
+                        "simulator.executor=serial", "simulator.quiet=true", f"paths.data_dir={tmp_path / 'data'}",
+                        f"paths.output_dir={tmp_path / 'out'}", f"tracking.uri={uri}",
+                        "tracking.experiment_name=diesel"]))
+    r = analysis.runs("diesel", uri).iloc[-1]
+    assert r["status"] == "FINISHED"
+    assert "injection_timing_deg_btdc" in r["params.dataset.inputs"]
+    for target in TARGETS:
+        assert np.isfinite(r[f"metrics.test_1a/mape/{target}"])
+

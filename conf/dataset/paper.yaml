@@ -11,7 +11,7 @@ inputs:
   - relative_humidity
   - residual_fraction        # "valve timing (internal EGR)": total trapped residual (swept EGR + ECU EGR + clearance gas)
   - compression_ratio
-  - spark_advance_deg_btdc
+  - ${simulator.timing_column}   # spark_advance_deg_btdc (SI) | injection_timing_deg_btdc (simulator=diesel)
   - gear_ratio
   - fuel_flow_g_per_s
   - air_fuel_ratio

@@ -80,10 +80,18 @@ def _plain(node):
     return node
 
 
-def campaign_config(sampling) -> dict:
-    """The ``sampling`` group as a partial campaign configuration (None entries: campaign.toml's)."""
+def campaign_config(sampling, engine: str = "si") -> dict:
+    """The ``sampling`` group as a partial campaign configuration (None entries: campaign.toml's).
+
+    ``engine`` (``simulator.engine``): ``"diesel"`` adds ``engine = "diesel"`` (the diesel campaign: diesel
+    vehicle, injection-timing offsets and diesel levels of campaign.toml); ``"si"`` adds nothing, so SI keys
+    are those of the configurations before the diesel existed.
+    """
     sampling = _plain(sampling) or {}
-    return {k: v for k, v in sampling.items() if v is not None}
+    config = {k: v for k, v in sampling.items() if v is not None}
+    if engine != "si":
+        config["engine"] = engine
+    return config
 
 
 def case_options(simulator, vehicle):
@@ -108,7 +116,7 @@ def cache_key(cfg) -> tuple[str, dict]:
 
     fn = simulator_fn(cfg.simulator)
     description = {
-        "campaign": load_config(campaign_config(cfg.sampling) or None),
+        "campaign": load_config(campaign_config(cfg.sampling, cfg.simulator.engine) or None),
         "options": case_options(cfg.simulator, cfg.vehicle).to_dict(),
         "simulator": f"{fn.__module__}:{fn.__qualname__}",
         "limit": cfg.dataset.limit,
@@ -176,7 +184,7 @@ def ensure_dataset(cfg, name: str) -> DatasetRef:
             sim = cfg.simulator
             path = build_dataset(name, directory, executor=sim.executor, workers=sim.workers,
                                  limit=cfg.dataset.limit, quiet=sim.quiet, simulate_fn=simulator_fn(sim),
-                                 config=campaign_config(cfg.sampling) or None,
+                                 config=campaign_config(cfg.sampling, sim.engine) or None,
                                  options=case_options(sim, cfg.vehicle))
         return DatasetRef(name=name, path=Path(path), sha256=file_sha256(path), key=key)
 
