@@ -157,6 +157,8 @@ DRIVELINE_EFFICIENCY_CURRENT = {"manual": 0.96, "automated_manual": 0.95, "autom
 ACCESSORY_POWER_TEST_W = 400.0
 WALL_TAU_S = 30.0
 RESIDUAL_TAU_S = 1.0
+#: Fixed-point iterations on the inlet pressure that admits the air for a transformed fuel flow (test-data-2).
+TRANSFORM_AIR_ITERATIONS = 4
 GASOLINE_DENSITY_KG_PER_L = 0.745
 GASOLINE_LHV_J_PER_KG = 43.0e6
 LITRES_PER_US_GALLON = 3.785411784
@@ -204,8 +206,12 @@ class DriveSettings:
     fuel_flow_scale, rpm_scale : float
         Dataset transforms outside the calibration (the paper's test-data-2: fuel flow x1.2, rpm x0.83), in
         [0.5, 2]. After the driveline and throttle are set, the engine speed is multiplied by ``rpm_scale``
-        and the injected fuel per cycle by ``fuel_flow_scale / rpm_scale``, so the fuel flow in g/s is
-        ``fuel_flow_scale`` times that of the untransformed case while the air per cycle is unchanged.
+        and the injected fuel per cycle by s = ``fuel_flow_scale / rpm_scale``, so the fuel flow in g/s is
+        ``fuel_flow_scale`` times that of the untransformed case: the engine runs at a higher load and a lower
+        speed. On a vehicle run the inlet pressure is raised by the same s (throttle opened, or more boost),
+        up to the full-load inlet pressure, and the ECU's load, EGR and spark follow it, so the mixture stays at
+        the ECU's target except where the inlet pressure is at its limit (richer there). A dyno trace keeps
+        its own inlet pressure.
     """
 
     spark_offset_deg: float = 0.0
@@ -461,7 +467,30 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     elif isinstance(cycle, DynoTrace) and cycle.air_fuel_ratio is not None:
         afr = np.asarray(cycle.air_fuel_ratio[:n], dtype=float)
         air_cyc = np.where(fuel_cyc > 0.0, fuel_cyc * afr, air_cyc)
-    fuel_cyc = fuel_cyc * (settings.fuel_flow_scale / settings.rpm_scale)  # fuel flow in g/s x fuel_flow_scale
+    scale = settings.fuel_flow_scale / settings.rpm_scale
+    fuel_cyc = fuel_cyc * scale  # fuel flow in g/s x fuel_flow_scale
+    if scale != 1.0 and fuel_flow_cmd is None:
+        # dataset transform on a vehicle run: the throttle (or the boost) admits the air for the extra fuel per
+        # cycle, up to full load; the ECU then reads the new manifold pressure (load, EGR, spark, below).
+        # Only where the inlet pressure is at its limit does the mixture get richer than the ECU's target.
+        # Fixed-point iteration on the inlet pressure (trapped air is nearly proportional to it).
+        p_cap = maps.max_inlet_pressure(rpm) * amb_scale
+        p_in = np.minimum(p_in * scale, p_cap)
+        for _ in range(TRANSFORM_AIR_ITERATIONS):
+            if not ci:
+                load = maps.load_for_inlet_pressure(rpm, p_in)
+                egr = ecu.external_egr(load, settings.internal_egr_fraction, engine.combustion)
+                residual = np.full(n, settings.internal_egr_fraction) + egr
+            t_in = ecu.charge_temperature_k(settings.ambient_temperature_k, p_in, p_amb, turbo)
+            air_cyc = ecu.trapped_air_mass_kg(engine, p_in, t_in, x_v, residual)
+            air_target = fuel_cyc * afr_s / maps.lookup("phi", rpm, load)
+            p_in = np.where(fuel_cyc > 0.0, np.minimum(p_in * air_target / air_cyc, p_cap), p_in)
+        if not ci:
+            load = maps.load_for_inlet_pressure(rpm, p_in)
+            egr = ecu.external_egr(load, settings.internal_egr_fraction, engine.combustion)
+            residual = np.full(n, settings.internal_egr_fraction) + egr
+        t_in = ecu.charge_temperature_k(settings.ambient_temperature_k, p_in, p_amb, turbo)
+        air_cyc = ecu.trapped_air_mass_kg(engine, p_in, t_in, x_v, residual)
     if ci:
         timing_name = "injection_timing_deg_btdc"
         low, high = ecu.CI_TIMING_LIMITS_DEG
