@@ -67,7 +67,8 @@ class ScaledRegressor(RegressorMixin, BaseEstimator, metaclass=abc.ABCMeta):
         return self
 
     def predict(self, X):
-        check_is_fitted(self, "x_scaler_")
+        if "x_scaler_" not in self.__dict__:  # sklearn's check_is_fitted costs ~10 us of a ~35 us single call
+            check_is_fitted(self, "x_scaler_")
         X = check_X(X, self.n_features_in_)
         ys = np.asarray(self._predict_scaled(self.x_scaler_._forward(X)), dtype=np.float64)
         y = self._target_inverse(self.y_scaler_._inverse(ys.reshape(len(X), self.n_outputs_)))
