@@ -80,21 +80,23 @@ def _fit_seconds(name: str, n_points: int, n_cal: int = CALIBRATION_POINTS, logg
     return t * (n_points / n_cal) ** FIT_EXPONENT.get(name, 1.1)
 
 
-def _missing_cases(data_dir: Path | None) -> int:
-    """Cases of the study's datasets not yet merged under ``data_dir`` (every case when unknown)."""
-    if data_dir is None or not data_dir.is_dir():
-        return sum(CASES.values())
-    have = {p.stem for key in data_dir.iterdir() if key.is_dir() for p in key.glob("*.h5")}
-    return sum(n for name, n in CASES.items() if name not in have)
+def _missing_cases(data_dir: Path, overrides=()) -> int:
+    """Cases of the study's datasets not yet merged under the cache key of this configuration."""
+    from experiments.compose import compose_config
+    from experiments.data import cache_key
+
+    cfg = compose_config([f"paths.data_dir={data_dir}", *(o for o in overrides if not o.startswith("paths.data_dir="))])
+    directory = Path(cfg.paths.data_dir) / cache_key(cfg)[0]
+    return sum(n for name, n in CASES.items() if not (directory / f"{name}.h5").is_file())
 
 
-def estimate(models=ALL_MODELS, data_dir: Path | None = None, workers: int | None = None) -> dict:
+def estimate(models=ALL_MODELS, data_dir: Path | None = None, workers: int | None = None, overrides=()) -> dict:
     """Seconds per study (and the pMODES datasets) on this machine; see the module docstring."""
     from pmodes.drive import simulate as drive
     from pmodes.vehicle import load_commute
 
     workers = workers or os.cpu_count() or 1
-    missing = _missing_cases(data_dir)
+    missing = _missing_cases(data_dir or repo_root() / "data", overrides)
     t0 = time.perf_counter()
     drive(load_commute("urban_1"))
     per_case = time.perf_counter() - t0
@@ -151,7 +153,10 @@ def main(argv=None) -> int:
     if bad:
         parser.error(f"--studies: unknown {bad}; allowed: {', '.join(STUDIES)}")
 
-    _print_estimate(estimate(models, repo_root() / "data"))
+    data_overrides = [o for o in args.overrides if o.startswith(("paths.", "sampling.", "simulator.", "vehicle.",
+                                                                  "dataset.", "simulator=", "vehicle=", "sampling="))]
+    data_dir = next((o.split("=", 1)[1] for o in args.overrides if o.startswith("paths.data_dir=")), None)
+    _print_estimate(estimate(models, Path(data_dir) if data_dir else None, overrides=data_overrides))
     if args.estimate_only:
         return 0
     env = dict(os.environ)
