@@ -476,21 +476,16 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         # Fixed-point iteration on the inlet pressure (trapped air is nearly proportional to it).
         p_cap = maps.max_inlet_pressure(rpm) * amb_scale
         p_in = np.minimum(p_in * scale, p_cap)
-        for _ in range(TRANSFORM_AIR_ITERATIONS):
+        for iteration in range(TRANSFORM_AIR_ITERATIONS + 1):  # the last pass only sets the final charge
             if not ci:
                 load = maps.load_for_inlet_pressure(rpm, p_in)
                 egr = ecu.external_egr(load, settings.internal_egr_fraction, engine.combustion)
                 residual = np.full(n, settings.internal_egr_fraction) + egr
             t_in = ecu.charge_temperature_k(settings.ambient_temperature_k, p_in, p_amb, turbo)
             air_cyc = ecu.trapped_air_mass_kg(engine, p_in, t_in, x_v, residual)
-            air_target = fuel_cyc * afr_s / maps.lookup("phi", rpm, load)
-            p_in = np.where(fuel_cyc > 0.0, np.minimum(p_in * air_target / air_cyc, p_cap), p_in)
-        if not ci:
-            load = maps.load_for_inlet_pressure(rpm, p_in)
-            egr = ecu.external_egr(load, settings.internal_egr_fraction, engine.combustion)
-            residual = np.full(n, settings.internal_egr_fraction) + egr
-        t_in = ecu.charge_temperature_k(settings.ambient_temperature_k, p_in, p_amb, turbo)
-        air_cyc = ecu.trapped_air_mass_kg(engine, p_in, t_in, x_v, residual)
+            if iteration < TRANSFORM_AIR_ITERATIONS:
+                air_target = fuel_cyc * afr_s / maps.lookup("phi", rpm, load)
+                p_in = np.where(fuel_cyc > 0.0, np.minimum(p_in * air_target / air_cyc, p_cap), p_in)
     if ci:
         timing_name = "injection_timing_deg_btdc"
         low, high = ecu.CI_TIMING_LIMITS_DEG
