@@ -102,7 +102,8 @@ def estimate(models=ALL_MODELS, data_dir: Path | None = None, workers: int | Non
     per_case = time.perf_counter() - t0
     logged = _logged_fit_seconds()
     fit = {m: _fit_seconds(m, FULL_POINTS, logged=logged) for m in models}
-    dnn_epoch_point = fit.get("dnn", _fit_seconds("dnn", FULL_POINTS, logged=logged)) / FULL_POINTS
+    dnn_fit = fit["dnn"] if "dnn" in fit else _fit_seconds("dnn", FULL_POINTS, logged=logged)
+    dnn_epoch_point = dnn_fit / FULL_POINTS
     return {
         "datasets": missing * per_case / workers,
         "compare_methods": sum(fit.values()),
