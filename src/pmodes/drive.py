@@ -217,11 +217,12 @@ class DriveSettings:
     spark_offset_deg: float = 0.0
     injection_offset_deg: float = 0.0
     gear_ratio_scale: float = 1.0
-    ambient_temperature_k: float = 298.15
-    relative_humidity: float = 0.5
-    internal_egr_fraction: float = 0.05
+    # the nominal conditions the ECU is calibrated at (one definition: pmodes.ecu.NOMINAL)
+    ambient_temperature_k: float = ecu.NOMINAL.ambient_temperature_k
+    relative_humidity: float = ecu.NOMINAL.relative_humidity
+    internal_egr_fraction: float = ecu.NOMINAL.internal_egr_fraction
     compression_ratio: float | None = None
-    ambient_pressure_pa: float = 101325.0
+    ambient_pressure_pa: float = ecu.NOMINAL.ambient_pressure_pa
     shift_mode: str = "normal"
     road_grade_fraction: float = 0.0
     wind_speed_mps: float = 0.0

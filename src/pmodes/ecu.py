@@ -151,7 +151,7 @@ def _rpm_grid(engine):
 
 @dataclass(frozen=True)
 class Nominal:
-    """Nominal conditions of the calibration (the DriveSettings defaults)."""
+    """Nominal conditions of the calibration (also the defaults of ``pmodes.drive.DriveSettings``)."""
 
     ambient_temperature_k: float = 298.15
     relative_humidity: float = 0.5
