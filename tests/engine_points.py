@@ -20,3 +20,17 @@ def mbt(inlet_pressure_pa=50e3, phi=1.0, rpm=2000.0, spark=np.arange(0.0, 50.0, 
     sweep = run(inlet_pressure_pa, phi, rpm, spark_advance_deg_btdc=spark, **kwargs)
     i = int(np.argmax(sweep["brake_torque_nm"]))
     return {k: v[i] for k, v in sweep.items()}, sweep, spark
+
+
+def compiled_and_reference(inputs_row, engine, fuel, step_deg, n_slices):
+    """Outputs of the compiled kernel and of its plain-Python ``py_func`` for one operating point."""
+    from pmodes.engine import api, cycle
+
+    params = api.engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices)
+    table = api.fuel_table(fuel)
+    compiled = np.empty(cycle.N_OUTPUTS)
+    reference = np.empty(cycle.N_OUTPUTS)
+    no_trace = np.zeros((0, cycle.N_TRACE))
+    cycle.simulate_point(inputs_row, params, table, compiled, no_trace)
+    cycle.simulate_point.py_func(inputs_row, params, table, reference, no_trace)
+    return compiled, reference

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from engine_points import compiled_and_reference
 
 from pmodes.engine import CI_2L_4CYL_CR, air_mass_for_inlet_pressure, simulate
 from pmodes.engine.geometry import cylinder_volume_m3
@@ -148,13 +149,7 @@ def test_compiled_ci_kernel_matches_its_plain_python_reference():
                               inlet_pressure_pa=1.5e5, inlet_temperature_k=310.0, spark_advance_deg_btdc=4.0,
                               compression_ratio=16.5, wall_temperature_k=450.0, residual_temperature_k=800.0,
                               ambient_pressure_pa=101325.0)
-    params = api.engine_parameters(ENGINE, N_DODECANE, step_deg=3.0, n_slices=2)
-    table = api.fuel_table(N_DODECANE)
-    compiled = np.empty(cycle.N_OUTPUTS)
-    reference = np.empty(cycle.N_OUTPUTS)
-    no_trace = np.zeros((0, cycle.N_TRACE))
-    cycle.simulate_point(inputs[0], params, table, compiled, no_trace)
-    cycle.simulate_point.py_func(inputs[0], params, table, reference, no_trace)
+    compiled, reference = compiled_and_reference(inputs[0], ENGINE, N_DODECANE, step_deg=3.0, n_slices=2)
     np.testing.assert_allclose(compiled, reference, rtol=1e-9, atol=1e-9)
     assert compiled[cycle.O_SOOT_G_PER_S] > 0.0
 

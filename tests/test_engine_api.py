@@ -4,6 +4,7 @@ import sys
 
 import numpy as np
 import pytest
+from engine_points import compiled_and_reference
 
 from pmodes.engine import OUTPUT_FIELDS, SI_2L_4CYL_PFI, simulate
 
@@ -62,20 +63,14 @@ def test_non_physical_input_raises_value_error_naming_field_value_and_index(kwar
 
 
 def test_compiled_kernel_matches_its_plain_python_reference():
-    from pmodes.engine import api, cycle
+    from pmodes.engine import api
     from pmodes.thermo import ISO_OCTANE
 
     inputs = api.build_inputs(rpm=2500.0, air_mass_kg=AIR, fuel_mass_kg=FUEL, specific_humidity_kg_per_kg=0.005,
                               internal_egr_fraction=0.05, inlet_pressure_pa=60e3, inlet_temperature_k=300.0,
                               spark_advance_deg_btdc=20.0, compression_ratio=10.5, wall_temperature_k=420.0,
                               residual_temperature_k=1000.0, ambient_pressure_pa=101325.0)
-    params = api.engine_parameters(SI_2L_4CYL_PFI, ISO_OCTANE, step_deg=2.0, n_slices=3)
-    table = api.fuel_table(ISO_OCTANE)
-    compiled = np.empty(cycle.N_OUTPUTS)
-    reference = np.empty(cycle.N_OUTPUTS)
-    no_trace = np.zeros((0, cycle.N_TRACE))
-    cycle.simulate_point(inputs[0], params, table, compiled, no_trace)
-    cycle.simulate_point.py_func(inputs[0], params, table, reference, no_trace)
+    compiled, reference = compiled_and_reference(inputs[0], SI_2L_4CYL_PFI, ISO_OCTANE, step_deg=2.0, n_slices=3)
     np.testing.assert_allclose(compiled, reference, rtol=1e-9, atol=1e-9)
 
 
