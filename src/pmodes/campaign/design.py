@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pmodes.campaign.config import PARAMETERS, CampaignConfigError, engine_of, load_config, parameter_names
+from pmodes.campaign.config import CampaignConfigError, engine_of, load_config, parameter_names
 
 
 @dataclass(frozen=True)

@@ -723,7 +723,6 @@ def simulate_point(inputs, params, table, out, trace):
     theta_deg = ivc
     step = -1
     n_eq_iter = 0
-    chemistry_active = False
     while theta_deg < evo - 1e-9:
         step += 1
         # fine steps from 10 deg before the spark while the charge burns or the elements still react
@@ -892,7 +891,6 @@ def simulate_point(inputs, params, table, out, trace):
             scale = 1.0
             if n_born > 0 and weight_born > 0.0 and x_b > MIN_BURNED_FRACTION_FOR_RECOVERY:
                 scale = t_b / (mean_shape / weight_born)
-            chemistry_active = False
             for k in range(n_slices):
                 if not slice_born[k]:
                     continue
@@ -924,7 +922,6 @@ def simulate_point(inputs, params, table, out, trace):
                     if no_share <= 0.0:
                         continue
                 slice_reacted[k] = True
-                chemistry_active = True
                 predict_state(table, slice_state[k], slice_t_solved[k], slice_p_solved[k], t_k, p_new, slice_x[k])
                 it = equilibrium_track_tol(table, t_k, p_new, b_elem, slice_state[k], x_work, 1, ELEMENT_TOLERANCE, False)
                 slice_t_solved[k] = t_k
