@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run cycle test test-slow bench ui figures paper clean
+.PHONY: setup run cycle test test-slow bench golden ui figures paper clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -42,6 +42,10 @@ test-slow: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/engine_cycle.py
 	$(PY) benchmarks/drive_cycle.py
+
+# Regenerate the golden outputs (tests/golden/) on purpose, after a physics change; name it in the commit
+golden: $(STAMP)
+	$(PY) tools/make_golden.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
