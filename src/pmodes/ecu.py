@@ -96,6 +96,7 @@ from pmodes.engine import EngineGeometry
 from pmodes.engine import simulate as engine_simulate
 from pmodes.engine.api import dry_air_molar_mass_kg_per_mol
 from pmodes.thermo.fuel import ISO_OCTANE, Fuel
+from pmodes.thermo.species import R_J_PER_MOL_K
 
 __all__ = [
     "NOMINAL",
@@ -108,7 +109,6 @@ __all__ = [
     "charge_temperature_k",
 ]
 
-R_UNIVERSAL = 8.314462618
 RPM_GRID = np.array([600.0, 800.0, 1000.0, 1250.0, 1500.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0, 5000.0,
                      6000.0, 6600.0])
 LOAD_GRID = np.linspace(0.0, 1.0, 9)
@@ -196,7 +196,7 @@ def trapped_air_mass_kg(engine: EngineGeometry, inlet_pressure_pa, inlet_tempera
                         residual_fraction):
     """Dry air trapped per cylinder per cycle [kg] (speed-density, module docstring)."""
     p_dry = np.asarray(inlet_pressure_pa, dtype=float) * (1.0 - np.asarray(water_fraction, dtype=float))
-    rho = p_dry * dry_air_molar_mass_kg_per_mol() / (R_UNIVERSAL * np.asarray(inlet_temperature_k, dtype=float))
+    rho = p_dry * dry_air_molar_mass_kg_per_mol() / (R_J_PER_MOL_K * np.asarray(inlet_temperature_k, dtype=float))
     displaced = (1.0 - np.asarray(residual_fraction, dtype=float)) / (1.0 - NOMINAL.internal_egr_fraction)
     return VOLUMETRIC_EFFICIENCY * rho * engine.displacement_per_cylinder_m3 * displaced
 

@@ -13,7 +13,7 @@ from pmodes.engine import cycle
 from pmodes.engine.geometry import SI_2L_4CYL_PFI, EngineGeometry
 from pmodes.engine.mixture import check_common_midpoint
 from pmodes.thermo.fuel import ISO_OCTANE, Fuel
-from pmodes.thermo.species import DRY_AIR_MOLE_FRACTIONS, MOLAR_MASS_KG_PER_MOL, species_table
+from pmodes.thermo.species import DRY_AIR_MOLE_FRACTIONS, MOLAR_MASS_KG_PER_MOL, R_J_PER_MOL_K, species_table
 
 OUTPUT_FIELDS = tuple(name for name in cycle.OUTPUT_FIELDS if name != "status")
 PHI_MIN = 0.3
@@ -73,7 +73,7 @@ def dry_air_molar_mass_kg_per_mol() -> float:
 
 def rated_exhaust_flow_kg_per_s(engine: EngineGeometry, fuel: Fuel) -> float:
     """Exhaust mass flow at rated speed, wide open throttle (eta_v = 0.9, 1 atm, 298 K, stoichiometric)."""
-    rho_air = STANDARD_PRESSURE_PA * dry_air_molar_mass_kg_per_mol() / (8.314462618 * 298.15)
+    rho_air = STANDARD_PRESSURE_PA * dry_air_molar_mass_kg_per_mol() / (R_J_PER_MOL_K * 298.15)
     air = 0.9 * rho_air * engine.displacement_l * 1e-3 * engine.rated_speed_rpm / 120.0
     return air * (1.0 + 1.0 / fuel.stoichiometric_afr())
 
@@ -155,7 +155,7 @@ def air_mass_for_inlet_pressure(engine: EngineGeometry, inlet_pressure_pa, inlet
                                 volumetric_efficiency=0.9):
     """Trapped dry-air mass per cylinder per cycle [kg]: eta_v rho_in V_d (physics.md §2)."""
     rho = np.asarray(inlet_pressure_pa, dtype=float) * dry_air_molar_mass_kg_per_mol() / (
-        8.314462618 * np.asarray(inlet_temperature_k, dtype=float)
+        R_J_PER_MOL_K * np.asarray(inlet_temperature_k, dtype=float)
     )
     return volumetric_efficiency * rho * engine.displacement_per_cylinder_m3
 

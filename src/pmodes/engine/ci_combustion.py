@@ -21,8 +21,8 @@ from __future__ import annotations
 import math
 
 from pmodes.jit import njit
+from pmodes.thermo.species import R_J_PER_MOL_K
 
-R_UNIVERSAL = 8.314462618
 DOUBLE_WIEBE_A = 6.9
 PREMIXED_WIEBE_M = 2.0
 DIFFUSION_WIEBE_M = 0.8
@@ -41,7 +41,7 @@ def hardenberg_hase_delay_deg(temperature_k, pressure_bar, mean_piston_speed_m_p
     """Ignition delay [deg CA] of Hardenberg & Hase at the TDC state (module docstring)."""
     p = max(pressure_bar, DELAY_MIN_PRESSURE_BAR)
     activation = 618840.0 / (cetane_number + 25.0)
-    exponent = activation * (1.0 / (R_UNIVERSAL * temperature_k) - 1.0 / 17190.0) * (21.2 / (p - 12.4)) ** 0.63
+    exponent = activation * (1.0 / (R_J_PER_MOL_K * temperature_k) - 1.0 / 17190.0) * (21.2 / (p - 12.4)) ** 0.63
     return (0.36 + 0.22 * mean_piston_speed_m_per_s) * math.exp(exponent)
 
 

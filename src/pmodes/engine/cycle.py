@@ -96,9 +96,9 @@ from pmodes.thermo.species import (
     I_O2,
     I_OH,
     MOLAR_MASS_KG_PER_MOL,
+    R_J_PER_MOL_K,
 )
 
-R_UNIVERSAL = 8.314462618
 T_REF_K = 298.15
 DEG = math.pi / 180.0
 N_PRODUCTS = 12
@@ -543,7 +543,7 @@ def simulate_point(inputs, params, table, out, trace):
     h_injected_over_r = 0.0
     if ci:
         h_injected_over_r = (species_u_over_r(table, I_FUEL, FUEL_INJECTION_TEMPERATURE_K) + FUEL_INJECTION_TEMPERATURE_K
-                             - fuel_latent * mw_fuel / R_UNIVERSAL)
+                             - fuel_latent * mw_fuel / R_J_PER_MOL_K)
 
     b_fresh = np.zeros(5)
     _element_amounts(table, n_fresh, n_f, fuel_atoms, b_fresh)
@@ -575,7 +575,7 @@ def simulate_point(inputs, params, table, out, trace):
     p_exh_estimate = p_amb + k_bp * flow_estimate * flow_estimate * t_res / p_amb
     if ci:
         p_exh_estimate = max(p_exh_estimate, turbine_ratio * p_in)
-    m_clearance = p_exh_estimate * v_c * mw_res / (R_UNIVERSAL * t_res)
+    m_clearance = p_exh_estimate * v_c * mw_res / (R_J_PER_MOL_K * t_res)
     m_egr = x_egr / (1.0 - x_egr) * m_fresh
     m_res = m_clearance + m_egr
     x_res = m_res / (m_fresh + m_res)
@@ -618,7 +618,7 @@ def simulate_point(inputs, params, table, out, trace):
             break
     theta_ivc = ivc * math.pi / 180.0
     v_ivc = cylinder_volume_m3(theta_ivc, bore, stroke, rod, r_c)
-    p_ivc = n_u_total_with_fuel * R_UNIVERSAL * t_ivc / v_ivc
+    p_ivc = n_u_total_with_fuel * R_J_PER_MOL_K * t_ivc / v_ivc
 
     # ---- burned-gas state (equilibrium products of the whole charge) ----------------------------------
     n_b_vec = np.zeros(N_PRODUCTS)
@@ -683,7 +683,7 @@ def simulate_point(inputs, params, table, out, trace):
 
     # energy state
     u_state, _cv0 = mixture_u_cv_over_r(c_u_low, c_u_high, t_mid, n_u_total, table, I_FUEL, n_f_u, t_ivc)
-    u_ivc_abs = u_state * R_UNIVERSAL
+    u_ivc_abs = u_state * R_J_PER_MOL_K
     t = t_ivc
     p = p_ivc
     t_u = t_ivc
@@ -798,7 +798,7 @@ def simulate_point(inputs, params, table, out, trace):
             if not (t_stage > 0.0):
                 out[O_STATUS] = STATUS_TEMPERATURE_FAILED
                 return
-            p_s = n_mix * R_UNIVERSAL * t_stage / v
+            p_s = n_mix * R_J_PER_MOL_K * t_stage / v
             if s != 2:  # Woschni at each distinct stage angle (stage 2 reuses the mid-step value)
                 p_mot = p_ref * math.exp(n_poly * math.log(v_ref / v))
                 hq = woschni_coefficient_w_per_m2_k(
@@ -807,7 +807,7 @@ def simulate_point(inputs, params, table, out, trace):
             q_rate = hq * area * (t_stage - t_wall)  # J/rad
             k_w[s] = p_s * dv
             k_q[s] = q_rate
-            k_u[s] = (-p_s * dv - q_rate) / R_UNIVERSAL
+            k_u[s] = (-p_s * dv - q_rate) / R_J_PER_MOL_K
         u_state = u0 + dtheta / 6.0 * (k_u[0] + 2.0 * k_u[1] + 2.0 * k_u[2] + k_u[3])
         work += dtheta / 6.0 * (k_w[0] + 2.0 * k_w[1] + 2.0 * k_w[2] + k_w[3])
         wall_heat += dtheta / 6.0 * (k_q[0] + 2.0 * k_q[1] + 2.0 * k_q[2] + k_q[3])
@@ -818,7 +818,7 @@ def simulate_point(inputs, params, table, out, trace):
         if not (t_new > 0.0):
             out[O_STATUS] = STATUS_TEMPERATURE_FAILED
             return
-        p_new = n_mix * R_UNIVERSAL * t_new / v
+        p_new = n_mix * R_J_PER_MOL_K * t_new / v
         # ---- zones ---------------------------------------------------------------------------------------
         if ignited:
             # unburned end gas: isentropic with real c_p (midpoint rule in ln T)
@@ -935,7 +935,7 @@ def simulate_point(inputs, params, table, out, trace):
                     slice_x[k, j] = x_work[j]
                     mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
                 slice_mw[k] = mw
-                rho = p_new * mw / (R_UNIVERSAL * t_k)  # kg/m^3
+                rho = p_new * mw / (R_J_PER_MOL_K * t_k)  # kg/m^3
                 r1, r23, no_eq = zeldovich_rates(t_k, p_new, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH])
                 # slice_no, slice_co: mol per kg of the element's final mass (local = that / dilution)
                 no_conc = slice_no[k] / dilution * rho * 1e-6  # mol/cm^3
@@ -1020,11 +1020,11 @@ def simulate_point(inputs, params, table, out, trace):
         u_chem_ivc += n_u[j] * u_j_ref
         u_chem_evo += ((1.0 - x_b_end) * n_u[j] + x_b_end * n_b_vec[j]) * u_j_ref
     u_chem_evo += (1.0 - x_b_end) * n_f * species_u_over_r(table, I_FUEL, T_REF_K)  # unburned fuel (either mode)
-    u_chem_ivc *= R_UNIVERSAL
-    u_chem_evo *= R_UNIVERSAL
+    u_chem_ivc *= R_J_PER_MOL_K
+    u_chem_evo *= R_J_PER_MOL_K
     # CI: the injected fuel's enthalpy (burned and, if any, still unburned) belongs to the cylinder contents
-    u_evo_abs = (u_state + n_f * h_injected_over_r) * R_UNIVERSAL
-    u_ivc_abs += n_f * h_injected_over_r * R_UNIVERSAL
+    u_evo_abs = (u_state + n_f * h_injected_over_r) * R_J_PER_MOL_K
+    u_ivc_abs += n_f * h_injected_over_r * R_J_PER_MOL_K
     heat_released = u_chem_ivc - u_chem_evo
     sensible_change = (u_evo_abs - u_chem_evo) - (u_ivc_abs - u_chem_ivc)
     fuel_energy = m_fuel * lhv

@@ -17,8 +17,8 @@ from __future__ import annotations
 import math
 
 from pmodes.jit import njit
+from pmodes.thermo.species import R_J_PER_MOL_K
 
-R_UNIVERSAL = 8.314462618
 HC_ESCAPE_FRACTION = 0.7
 HC_POST_OXIDATION_FRACTION = 0.6
 # Fraction of the carbon of post-flame-oxidised crevice gas that stays as CO at exhaust-valve opening.
@@ -28,7 +28,7 @@ HC_OXIDATION_CO_YIELD = 0.5
 @njit
 def molar_concentration_mol_per_cm3(mole_fraction, pressure_pa, temperature_k):
     """[X] = x p/(R T), converted from mol/m^3 to mol/cm^3."""
-    return mole_fraction * pressure_pa / (R_UNIVERSAL * temperature_k) * 1e-6
+    return mole_fraction * pressure_pa / (R_J_PER_MOL_K * temperature_k) * 1e-6
 
 
 @njit
@@ -44,7 +44,7 @@ def zeldovich_rates(temperature_k, pressure_pa, x_n, x_no, x_o2, x_oh):
     Heywood's Table 11.1 set gives a k1f about half as large at 2500 K.
     """
     t = temperature_k
-    conc = pressure_pa / (R_UNIVERSAL * t) * 1e-6
+    conc = pressure_pa / (R_J_PER_MOL_K * t) * 1e-6
     n_e = x_n * conc
     no_e = x_no * conc
     k1r = 2.7e13 * math.exp(-178.6 / t)
@@ -81,7 +81,7 @@ def zeldovich_step(no_mol_per_cm3, r1, r23, no_eq_mol_per_cm3, dt_s, n_substeps)
 def co_relaxation_rate_per_s(temperature_k, pressure_pa, x_oh, x_o2):
     """1/tau_CO = k1 [OH]_e + k2 [O2]_e [1/s] (CO + OH -> CO2 + H, CO + O2 -> CO2 + O)."""
     t = temperature_k
-    conc = pressure_pa / (R_UNIVERSAL * t) * 1e-6
+    conc = pressure_pa / (R_J_PER_MOL_K * t) * 1e-6
     k1 = 4.76e7 * t**1.228 * math.exp(-35.0 / t)
     k2 = 2.5e12 * math.exp(-24055.0 / t)
     return k1 * x_oh * conc + k2 * x_o2 * conc
@@ -98,6 +98,6 @@ def crevice_unburned_fraction(peak_pressure_pa, crevice_volume_m3, wall_temperat
                               unburned_molar_mass_kg_per_mol, charge_mass_kg):
     """Mass fraction of the charge held unburned in crevices at peak pressure."""
     crevice_mass = peak_pressure_pa * crevice_volume_m3 * unburned_molar_mass_kg_per_mol / (
-        R_UNIVERSAL * wall_temperature_k
+        R_J_PER_MOL_K * wall_temperature_k
     )
     return min(crevice_mass / charge_mass_kg, 0.2)
