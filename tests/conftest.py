@@ -63,7 +63,6 @@ class _Oracle:
 @pytest.fixture(scope="session")
 def cantera_oracle():
     """Cantera helpers: ``products()``, ``with_fuel(fuel)``, ``equilibrium(T_K, p_Pa, b)``, ``name(species)``."""
-    pytest.importorskip("cantera")
     return _Oracle
 
 

@@ -1,31 +1,28 @@
 """A case simulator for the experiment tests: ``campaign_standin.driveline_standin`` plus the study's columns.
 
-``pmodes.drive`` (which will produce the 10 ML inputs and 5 targets) is not in this tree yet. This stand-in
-runs the real road-load/driveline stand-in of the campaign tests and derives every column that
-``conf/dataset/paper.yaml`` lists, by name, from it: inputs from the case parameters and the driveline
-(fuel flow, rpm, gear), targets as smooth, strictly positive functions of those (not physics; they exist
-so that the models have something learnable and MAPE is defined). A column name it does not know gets a
-smooth positive function too, so the tests keep running when the config lists change.
+The experiment tests check the runner (Hydra, MLflow, caching, sweeps), not pMODES, so they use this
+stand-in: it runs the road-load/driveline stand-in of the campaign tests (a fraction of the cost of
+``pmodes.drive``) and derives every column of the study (``pmodes.drive.ML_INPUT_COLUMNS`` and
+``ML_TARGET_COLUMNS``), by name, from it: inputs from the case parameters and the driveline (fuel flow, rpm,
+gear), targets as smooth, strictly positive functions of those (not physics; they exist so that the models
+have something learnable and MAPE is defined). A column name it does not know gets a smooth positive
+function too, so the tests keep running when the column lists change.
 """
 
 from __future__ import annotations
 
 import functools
 import zlib
-from pathlib import Path
 
 import numpy as np
 from campaign_standin import driveline_standin
 
-CONF = Path(__file__).resolve().parents[1] / "conf" / "dataset" / "paper.yaml"
-
 
 @functools.lru_cache(maxsize=1)
 def _columns():
-    from omegaconf import OmegaConf
+    from pmodes.drive import ML_INPUT_COLUMNS, ML_TARGET_COLUMNS
 
-    cfg = OmegaConf.create({"simulator": {"timing_column": "spark_advance_deg_btdc"}, "dataset": OmegaConf.load(CONF)})
-    return list(cfg.dataset.inputs), list(cfg.dataset.targets)
+    return list(ML_INPUT_COLUMNS), list(ML_TARGET_COLUMNS)
 
 
 def ml_standin(case, options):

@@ -42,7 +42,6 @@ def _mpiexec():
     found = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
     if found is None:
         pytest.skip("mpiexec not found")
-    pytest.importorskip("mpi4py")
     return found
 
 

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
-import types
 
 import numpy as np
 import pytest
@@ -110,15 +108,6 @@ def test_bad_input_fails_before_any_work(tmp_path, kwargs, message):
     assert not list(tmp_path.glob("*.parts"))
 
 
-def test_default_simulator_without_pmodes_drive_is_a_clear_error(tmp_path):
-    import importlib.util
-
-    if importlib.util.find_spec("pmodes.drive") is not None:
-        pytest.skip("pmodes.drive is installed")
-    with pytest.raises(CampaignConfigError, match="pmodes.drive"):
-        build_dataset("test-data-1a", tmp_path, executor="serial")
-
-
 def test_unwritable_output_fails_before_any_work(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a directory")
@@ -134,34 +123,17 @@ def test_unit_names_are_parsed_from_column_names():
 
 
 def test_simulate_case_passes_parameters_and_transforms_to_drive_settings():
-    @dataclasses.dataclass
-    class WithHooks:
-        spark_offset_deg: float = 0.0
-        gear_ratio_scale: float = 1.0
-        ambient_temperature_k: float = 298.15
-        relative_humidity: float = 0.5
-        internal_egr_fraction: float = 0.05
-        compression_ratio: float | None = None
-        fuel_flow_scale: float = 1.0
-        rpm_scale: float = 1.0
-
-    @dataclasses.dataclass
-    class WithoutHooks:
-        spark_offset_deg: float = 0.0
-        gear_ratio_scale: float = 1.0
-        ambient_temperature_k: float = 298.15
-        relative_humidity: float = 0.5
-        internal_egr_fraction: float = 0.05
-        compression_ratio: float | None = None
+    from pmodes import drive
 
     case = dataset_cases("test-data-2")[0]
-    settings = _drive_settings(types.SimpleNamespace(DriveSettings=WithHooks), case)
+    settings = _drive_settings(drive, case)
+    assert isinstance(settings, drive.DriveSettings)
     assert (settings.fuel_flow_scale, settings.rpm_scale) == (1.2, 0.83)
     assert settings.compression_ratio == case.compression_ratio
-    with pytest.raises(TypeError, match="fuel_flow_scale"):
-        _drive_settings(types.SimpleNamespace(DriveSettings=WithoutHooks), case)
-    plain = dataset_cases("test-data-1a")[0]
-    assert _drive_settings(types.SimpleNamespace(DriveSettings=WithoutHooks), plain).spark_offset_deg == plain.spark_offset_deg
+    for name, value in case.parameters().items():
+        assert getattr(settings, name) == value, name
+    plain = _drive_settings(drive, dataset_cases("test-data-1a")[0])
+    assert (plain.fuel_flow_scale, plain.rpm_scale) == (1.0, 1.0)
 
 
 @pytest.mark.slow  # ~20-40 s: compiles the engine kernels (numba) in this process

@@ -7,8 +7,6 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("hydra")
-pytest.importorskip("mlflow")
 
 from hydra.errors import ConfigCompositionException, MissingConfigException  # noqa: E402
 from omegaconf import OmegaConf  # noqa: E402
@@ -142,14 +140,14 @@ def test_seed_split_is_explicit_and_stable():
 
 
 def test_dataset_columns_mirror_pmodes_drive():
-    drive = pytest.importorskip("pmodes.drive")
+    from pmodes import drive
     cfg = compose_config()
     assert list(cfg.dataset.inputs) == list(drive.ML_INPUT_COLUMNS)
     assert list(cfg.dataset.targets) == list(drive.ML_TARGET_COLUMNS)
 
 
 def test_simulator_diesel_switches_the_campaign_and_the_timing_input():
-    drive = pytest.importorskip("pmodes.drive")
+    from pmodes import drive
     from pmodes.campaign import load_config, parameter_names
 
     cfg = compose_config(["simulator=diesel"])

@@ -30,7 +30,5 @@ def test_pmodes_and_surrogate_load_neither_hydra_nor_mlflow():
 
 
 def test_the_check_sees_hydra_and_mlflow_when_they_are_imported():
-    pytest.importorskip("hydra")
-    pytest.importorskip("mlflow")
     loaded = _loaded(CHECK.replace("import pmodes,", "import experiments.run, experiments.tracking, mlflow, pmodes,"))
     assert {m.split(".")[0] for m in loaded} == set(BANNED)

@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("hydra")
 
 from experiments.compose import compose_config  # noqa: E402
 from experiments.pipeline import evaluate, instantiate_model, split_seeds  # noqa: E402

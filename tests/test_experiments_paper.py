@@ -3,8 +3,6 @@
 import pandas as pd
 import pytest
 
-pytest.importorskip("hydra")
-pytest.importorskip("mlflow")
 
 from experiments import paper, report  # noqa: E402
 

@@ -16,8 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("hydra")
-mlflow = pytest.importorskip("mlflow")
+import mlflow
 
 from experiments import analysis  # noqa: E402
 from experiments.compose import compose_config  # noqa: E402

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-pytest.importorskip("hydra")
 
 from experiments.data import DatasetError, DatasetRef, ModelData  # noqa: E402
 from experiments.pipeline import split_adaptation  # noqa: E402

@@ -16,10 +16,6 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-pytest.importorskip("hydra")
-pytest.importorskip("mlflow")
-pytest.importorskip("nbclient")
-pytest.importorskip("ipykernel")
 
 from test_experiments_run import TINY
 

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("hydra")
-pytest.importorskip("mlflow")
 pytestmark = pytest.mark.slow
 
 from experiments import analysis  # noqa: E402

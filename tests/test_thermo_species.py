@@ -34,7 +34,6 @@ def test_dry_air_sums_to_one_with_issue_composition():
 
 
 def test_embedded_table_equals_extraction_from_gri30():
-    pytest.importorskip("cantera")
     ns = runpy.run_path(str(ROOT / "tools" / "extract_nasa7.py"))
     import cantera as ct
 

@@ -6,7 +6,6 @@ defaults:
   - /schema/simulator@_here_: base
   - _self_
 engine: diesel
-timing_column: injection_timing_deg_btdc
 executor: process      # serial | process (local cores) | mpi (under mpiexec)
 workers: null          # worker processes; null = the available cores
 simulate_fn: null      # "module:function" of a case simulator; null = pmodes.campaign.simulate_case

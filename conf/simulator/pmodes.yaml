@@ -3,7 +3,6 @@ defaults:
   - /schema/simulator@_here_: base
   - _self_
 engine: si             # si | diesel (conf/simulator/diesel.yaml)
-timing_column: spark_advance_deg_btdc  # the ML input of combustion timing
 executor: process      # serial | process (local cores) | mpi (under mpiexec)
 workers: null          # worker processes; null = the available cores
 simulate_fn: null      # "module:function" of a case simulator; null = pmodes.campaign.simulate_case

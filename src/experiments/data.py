@@ -10,7 +10,7 @@ Cache layout (``paths.data_dir``)::
 ``key`` is the first 16 hex digits of the SHA-256 of the resolved campaign configuration
 (``pmodes.campaign.load_config`` of the ``sampling`` group: levels, commutes, seed and dataset
 definitions), the case options (``simulator.duration_s``, ``vehicle.vehicle_id``), the case simulator
-(``module:function``), the digest of the pmodes sources (``pmodes.jit.source_digest``), ``dataset.limit``
+(``module:function``), the digest of the pmodes sources that determine the numbers (``pmodes.provenance.physics_digest``: docstrings and comments do not count), ``dataset.limit``
 and the store format. Anything that changes the simulated
 numbers changes the key; the executor and the worker count do not (the campaign is bitwise identical
 across executors). A complete file (no failed cases) is reused as is; otherwise ``build_dataset``
@@ -112,7 +112,7 @@ def simulator_fn(simulator):
 def cache_key(cfg) -> tuple[str, dict]:
     """``(key, description)`` of the datasets a config asks for (see the module docstring)."""
     from pmodes.campaign import FORMAT_VERSION, load_config
-    from pmodes.jit import source_digest
+    from pmodes.provenance import physics_digest
 
     fn = simulator_fn(cfg.simulator)
     description = {
@@ -122,7 +122,7 @@ def cache_key(cfg) -> tuple[str, dict]:
         "limit": cfg.dataset.limit,
         "format_version": FORMAT_VERSION,
         # the simulator's code: an edited pmodes makes different data, so it must not reuse old files
-        "pmodes_source": source_digest(),
+        "pmodes_physics": physics_digest(),
     }
     text = json.dumps(description, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16], description

@@ -59,9 +59,25 @@ def conf_dir() -> Path:
     return path
 
 
+def pmodes_ml_columns(kind: str, engine: str = "si") -> list[str]:
+    """The study's columns as pMODES defines them: ``inputs`` (the 10 ML inputs of the ``si`` or ``diesel``
+    engine) or ``targets`` (the 5 ML targets); the one source of the lists is :mod:`pmodes.drive`."""
+    from pmodes import drive
+
+    if kind == "targets":
+        return list(drive.ML_TARGET_COLUMNS)
+    if kind != "inputs" or engine not in ("si", "diesel"):
+        raise ValueError(f"${{pmodes_ml_columns:{kind},{engine}}} is not allowed: expected inputs|targets and "
+                         "an engine si|diesel")
+    return list(drive.ml_input_columns("ci" if engine == "diesel" else "si"))
+
+
 def register_resolvers() -> None:
-    """Register ``${maltese_root:}`` (idempotent; also needed in launcher worker processes)."""
+    """Register ``${maltese_root:}`` and ``${pmodes_ml_columns:inputs|targets,<engine>}`` (idempotent; also
+    needed in launcher worker processes)."""
     from omegaconf import OmegaConf
 
     if not OmegaConf.has_resolver("maltese_root"):
         OmegaConf.register_new_resolver("maltese_root", lambda: str(repo_root()))
+    if not OmegaConf.has_resolver("pmodes_ml_columns"):
+        OmegaConf.register_new_resolver("pmodes_ml_columns", pmodes_ml_columns)

@@ -17,7 +17,6 @@ __all__ = ["SimulatorConfig", "SamplingConfig", "TransferConfig", "register_sche
 @dataclass
 class SimulatorConfig:
     engine: str = "si"  # si (gasoline, spark ignition) | diesel (compression ignition; pmodes.campaign ENGINES)
-    timing_column: str = "spark_advance_deg_btdc"  # the ML input of combustion timing (diesel: injection)
     executor: str = "process"  # serial | process | mpi (pmodes.campaign.EXECUTORS)
     workers: Optional[int] = None  # worker processes; None = the available cores
     simulate_fn: Optional[str] = None  # "module:function"; None = pmodes.campaign.simulate_case (pmodes.drive)

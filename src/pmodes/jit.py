@@ -4,9 +4,9 @@ Kernels are decorated with :func:`njit` (serial) or :func:`njit_parallel` (``pra
 points). The plain-Python function stays reachable as ``kernel.py_func`` for reference tests.
 
 On-disk caching. Compiling the engine kernels takes tens of seconds, so compiled code is cached
-(``cache=True``) in a directory keyed by a hash of all pmodes sources: numba's own cache key only looks at
-the decorated function's file, so editing a kernel it calls would otherwise reuse stale machine code
-(numba issue #6845). Numba writes a cache entry to a temporary file and renames it, which is atomic on a
+(``cache=True``) in a directory keyed by :func:`pmodes.provenance.physics_digest` (the sources that determine
+the numbers, docstrings and comments ignored): numba's own cache key only looks at the decorated function's
+file, so editing a kernel it calls would otherwise reuse stale machine code (numba issue #6845). Numba writes a cache entry to a temporary file and renames it, which is atomic on a
 local file system; ``tests/test_jit_cache.py`` compiles from several processes at once into one empty cache
 and checks the results (STYLE.md point 13, numba #10128). ``PMODES_NUMBA_CACHE=0`` turns caching off; a
 ``NUMBA_CACHE_DIR`` set by the user is respected as is.
@@ -14,31 +14,22 @@ and checks the results (STYLE.md point 13, numba #10128). ``PMODES_NUMBA_CACHE=0
 
 from __future__ import annotations
 
-import hashlib
 import os
 from pathlib import Path
 
 import numba
 
+from pmodes.provenance import physics_digest
+
 CACHE_ENABLED = os.environ.get("PMODES_NUMBA_CACHE", "1") != "0"
 JIT_FLAGS = {"cache": CACHE_ENABLED, "fastmath": False, "error_model": "numpy"}
-
-
-def source_digest() -> str:
-    """SHA-256 (16 hex digits) over every .py file of the pmodes package, in path order."""
-    digest = hashlib.sha256()
-    root = Path(__file__).resolve().parent
-    for path in sorted(root.rglob("*.py")):
-        digest.update(str(path.relative_to(root)).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
 
 
 def _cache_directory() -> str | None:
     if not CACHE_ENABLED or os.environ.get("NUMBA_CACHE_DIR"):
         return None
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "pmodes" / "numba"
-    return str(base / f"{numba.__version__}-{source_digest()}")
+    return str(base / f"{numba.__version__}-{physics_digest()}")
 
 
 CACHE_DIR = _cache_directory()

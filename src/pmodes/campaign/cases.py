@@ -123,17 +123,8 @@ def commute_cycle(name: str, duration_s: int | None = None):
 
 
 def _drive_settings(drive, case):
-    fields = {f.name for f in dataclasses.fields(drive.DriveSettings)}
-    values = dict(case.parameters())
-    for name in ("fuel_flow_scale", "rpm_scale"):
-        value = getattr(case, name)
-        if name in fields:
-            values[name] = value
-        elif value != 1.0:
-            # Silently dropping a dataset transform would mislabel test-data-2 as out of range.
-            raise TypeError(f"pmodes.drive.DriveSettings has no field {name!r}; case {case.case_id} "
-                                      f"needs {name} = {value}")
-    return drive.DriveSettings(**values)
+    """The case's swept parameters and dataset transforms (test-data-2) as drive settings."""
+    return drive.DriveSettings(**case.parameters(), fuel_flow_scale=case.fuel_flow_scale, rpm_scale=case.rpm_scale)
 
 
 def simulate_case(case, options: CaseOptions | None = None) -> dict[str, np.ndarray]:

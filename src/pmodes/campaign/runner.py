@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import importlib.util
 import json
 import math
 import os
@@ -28,6 +27,7 @@ from pmodes.campaign.cases import CaseOptions, check_columns, simulate_case
 from pmodes.campaign.config import CampaignConfigError, load_config
 from pmodes.campaign.design import Grid, config_json, dataset_cases, select
 from pmodes.campaign.executors import EXECUTORS, available_cores, make_executor
+from pmodes.provenance import physics_digest
 
 #: Seconds of commute a worker simulates once at start-up to compile the kernels.
 WARM_DURATION_S = 3
@@ -106,12 +106,6 @@ def _check_output_dir(out_dir: Path) -> None:
         raise CampaignConfigError(f"output directory {str(out_dir)!r} is not writable: {exc}") from exc
 
 
-def _check_simulator_available(simulate_fn):
-    if simulate_fn is simulate_case and importlib.util.find_spec("pmodes.drive") is None:
-        raise CampaignConfigError("pmodes.drive (the drive-cycle simulator that simulate_case calls) is not "
-                                  "installed in this tree; nothing was run")
-
-
 def _check_run_arguments(executor, workers, limit):
     if executor not in EXECUTORS:
         raise CampaignConfigError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
@@ -160,7 +154,8 @@ class _Progress:
 
 def _fingerprint(name, resolved, options, simulate_fn):
     return {"format_version": store.FORMAT_VERSION, "dataset": name, "config": config_json(resolved),
-            "options": json.dumps(options.to_dict(), sort_keys=True), "simulator": simulator_name(simulate_fn)}
+            "options": json.dumps(options.to_dict(), sort_keys=True), "simulator": simulator_name(simulate_fn),
+            "pmodes_physics_digest": physics_digest()}
 
 
 def _root_attrs(name, resolved, options, simulate_fn, selection, limit):
@@ -168,6 +163,7 @@ def _root_attrs(name, resolved, options, simulate_fn, selection, limit):
         "format_version": store.FORMAT_VERSION,
         "package_version": __version__,
         "git_revision": store.git_revision(),
+        "pmodes_physics_digest": physics_digest(),
         "config": config_json(resolved),
         "seed": int(resolved["seed"]),
         "dataset": name,
@@ -265,7 +261,6 @@ def build_dataset(name, out_dir, executor="process", workers=None, limit=None, q
     selection = select(name, resolved)
     _check_run_arguments(executor, workers, limit)
     simulate_fn = simulate_fn or simulate_case
-    _check_simulator_available(simulate_fn)
     options = options or CaseOptions()
     out_dir = Path(out_dir)
     _check_output_dir(out_dir)
@@ -300,7 +295,6 @@ def estimate_campaign(cores=None, sample_cases=2, simulate_fn=None, config=None,
     """
     resolved = load_config(config)
     simulate_fn = simulate_fn or simulate_case
-    _check_simulator_available(simulate_fn)
     options = options or CaseOptions()
     cores = int(cores) if cores else available_cores()
     if cores < 1 or sample_cases < 1:

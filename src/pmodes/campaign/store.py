@@ -43,6 +43,7 @@ import numpy as np
 
 from pmodes.campaign.cases import unit_of
 from pmodes.campaign.config import PARAMETERS, parameter_names
+from pmodes.provenance import physics_digest
 
 FORMAT_VERSION = 1
 _CHUNK_POINTS = 1 << 16
@@ -83,6 +84,7 @@ def write_shard(parts: Path, case, columns: dict, elapsed_s: float) -> Path:
     with h5py.File(tmp, "w", track_order=True) as f:
         f.attrs["case_id"] = int(case.case_id)
         f.attrs["elapsed_s"] = float(elapsed_s)
+        f.attrs["pmodes_physics_digest"] = physics_digest()
         for name, values in columns.items():
             f.create_dataset(name, data=np.asarray(values), track_times=False)
             f[name].attrs["units"] = unit_of(name)

@@ -5,13 +5,13 @@ per second (:func:`tractive_demand`), the driveline turns it into gear, engine s
 demand (:func:`run_driveline`), and :func:`energy_bookkeeping` checks the energy closure.
 """
 
+from pmodes.vehicle.catalog import available_cycles, load_cycle
 from pmodes.vehicle.commutes import COMMUTE_NAMES, Commute, assemble_commute, commute_recipe, load_commute
 from pmodes.vehicle.cycles import (
     STANDARD_CYCLE_NAMES,
     DriveCycle,
     DynoTrace,
-    available_cycles,
-    load_cycle,
+    load_standard_cycle,
     read_cycle_csv,
     read_dyno_trace_csv,
 )
@@ -42,7 +42,8 @@ from pmodes.vehicle.vehicle import (
 
 __all__ = [
     "COMMUTE_NAMES", "Commute", "assemble_commute", "commute_recipe", "load_commute",
-    "STANDARD_CYCLE_NAMES", "DriveCycle", "DynoTrace", "available_cycles", "load_cycle", "read_cycle_csv",
+    "STANDARD_CYCLE_NAMES", "DriveCycle", "DynoTrace", "available_cycles", "load_cycle", "load_standard_cycle",
+    "read_cycle_csv",
     "read_dyno_trace_csv",
     "SHIFT_MODES", "DrivelineTrace", "ShiftStrategy", "default_max_engine_torque_nm", "motoring_torque_nm",
     "run_driveline", "select_gears",

@@ -33,7 +33,7 @@ from importlib import resources
 
 import numpy as np
 
-from pmodes.vehicle.cycles import STANDARD_CYCLE_NAMES, DriveCycle, load_cycle
+from pmodes.vehicle.cycles import STANDARD_CYCLE_NAMES, DriveCycle, load_standard_cycle
 
 __all__ = ["COMMUTE_NAMES", "Commute", "commute_recipe", "load_commute", "assemble_commute"]
 
@@ -127,7 +127,7 @@ def assemble_commute(name: str, segments, mix: str = "", length_s: int | None = 
         cycle_name = seg["cycle"]
         if cycle_name not in STANDARD_CYCLE_NAMES:
             raise ValueError(f"commute {name!r}: segment cycle {cycle_name!r} is not a standard cycle")
-        cycle = load_cycle(cycle_name)
+        cycle = load_standard_cycle(cycle_name)
         speed = cycle.speed_mps
         last = speed.size - 1
         start = int(seg.get("start_s", 0))

@@ -188,38 +188,12 @@ def _cycle_dir():
     return resources.files("pmodes").joinpath("data", "drive_cycles")
 
 
-def available_cycles(include_commutes: bool = True) -> list[str]:
-    """Names accepted by :func:`load_cycle`.
-
-    Parameters
-    ----------
-    include_commutes : bool
-        Also list the 16 named commutes of :mod:`pmodes.vehicle.commutes` (after the standard cycles).
-
-    Returns
-    -------
-    list of str
-        The 21 standard cycle names (sorted), then the commute names in their stable order.
-    """
-    names = list(STANDARD_CYCLE_NAMES)
-    if include_commutes:
-        from pmodes.vehicle.commutes import COMMUTE_NAMES
-
-        names += list(COMMUTE_NAMES)
-    return names
-
-
 _CACHE: dict[str, DriveCycle] = {}
 
 
-def load_cycle(name: str) -> DriveCycle:
-    """Load a bundled standard cycle or a named commute.
-
-    Parameters
-    ----------
-    name : str
-        A standard cycle name (``"udds"``, ``"hwfet"``, ... see :data:`STANDARD_CYCLE_NAMES`, case-insensitive,
-        ``.csv`` suffix allowed) or a commute name (:data:`pmodes.vehicle.commutes.COMMUTE_NAMES`).
+def load_standard_cycle(name: str) -> DriveCycle:
+    """Load one of the bundled standard cycles (:data:`STANDARD_CYCLE_NAMES`; case-insensitive, ``.csv``
+    allowed). Commutes too: :func:`pmodes.vehicle.load_cycle`.
 
     Returns
     -------
@@ -229,21 +203,16 @@ def load_cycle(name: str) -> DriveCycle:
     Raises
     ------
     KeyError
-        If ``name`` is neither a bundled cycle nor a commute.
+        If ``name`` is not a bundled standard cycle.
     """
     key = str(name).lower().removesuffix(".csv")
     if key in _CACHE:
         return _CACHE[key]
-    if key in STANDARD_CYCLE_NAMES:
-        with resources.as_file(_cycle_dir().joinpath(f"{key}.csv")) as path:
-            cycle = read_cycle_csv(path, name=key, resample=False)
-        cycle = DriveCycle(key, cycle.time_s, cycle.speed_mps, source=f"bundled:drive_cycles/{key}.csv")
-    else:
-        from pmodes.vehicle.commutes import COMMUTE_NAMES, load_commute
-
-        if key not in COMMUTE_NAMES:
-            raise KeyError(f"unknown drive cycle {name!r}; available: {', '.join(available_cycles())}")
-        cycle = load_commute(key)
+    if key not in STANDARD_CYCLE_NAMES:
+        raise KeyError(f"unknown standard drive cycle {name!r}; available: {', '.join(STANDARD_CYCLE_NAMES)}")
+    with resources.as_file(_cycle_dir().joinpath(f"{key}.csv")) as path:
+        cycle = read_cycle_csv(path, name=key, resample=False)
+    cycle = DriveCycle(key, cycle.time_s, cycle.speed_mps, source=f"bundled:drive_cycles/{key}.csv")
     _CACHE[key] = cycle
     return cycle
 
