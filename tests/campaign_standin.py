@@ -1,4 +1,6 @@
-"""Stand-in case simulators for the campaign tests (``pmodes.drive`` is being built on another branch).
+"""Stand-in case simulators for the campaign tests: fast, so that the store, resume, executor, CLI, MPI and
+SIGKILL tests run in seconds (the real ``pmodes.campaign.simulate_case`` is tested on its own, and in the
+golden campaign of tests/golden).
 
 Both have the signature of :func:`pmodes.campaign.simulate_case` and are deterministic functions of the case.
 They are real physics on a reduced scope, not random numbers, and live here, never in ``src``:
