@@ -2,7 +2,7 @@
 
 Protocol (paper §3.1): 10 -> 6 x Dense(16, ReLU) -> 5, Adam, MSE, 50 epochs, batch size 16, on 96,000
 training points: 6,000 Adam updates per epoch, 300,000 in all. Paper: about 1,000 s on an NVIDIA P100.
-Target (DESIGN §5): at most 120 s on 2 CPU cores; inference at most 1 us per configuration in a batch
+Target (docs/design.md §5): at most 120 s on 2 CPU cores; inference at most 1 us per configuration in a batch
 and at most 50 us for a single configuration (paper: 16 us per configuration).
 
 Data: until the pMODES datasets exist, ``surrogate.synthetic.make_engine_like`` stands in - a smooth,

@@ -1,5 +1,5 @@
 # Root config of the experiment runner: python -m experiments.run [group=option ...] [key=value ...]
-# Groups (DESIGN.md §4): simulator, vehicle, sampling, dataset, model, transfer, tracking,
+# Groups (docs/design.md §4): simulator, vehicle, sampling, dataset, model, transfer, tracking,
 # paths, experiment (presets for the paper's studies), hydra/launcher (basic | joblib | submitit_slurm);
 # train_size is a plain value (below).
 defaults:

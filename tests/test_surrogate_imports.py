@@ -1,4 +1,4 @@
-"""`surrogate` never imports hydra or mlflow (DESIGN §2), even when both are installed.
+"""`surrogate` never imports hydra or mlflow (docs/design.md §2), even when both are installed.
 
 The check runs in a fresh interpreter whose path holds stand-in ``hydra``, ``omegaconf`` and ``mlflow``
 packages that record being imported, so it fails whether or not the real ones are installed. It imports

@@ -15,7 +15,7 @@ from pmodes.vehicle import (
     read_dyno_trace_csv,
 )
 
-# Published figures (shared/drive_cycles/README.md "ref" column): duration s, distance km, max km/h.
+# Published figures (src/pmodes/data/drive_cycles/README.md "ref" column): duration s, distance km, max km/h.
 PUBLISHED = {
     "udds": (1369, 11.99, 91.2),
     "ftp75": (1874, 17.77, 91.2),

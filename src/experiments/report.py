@@ -1,7 +1,8 @@
 """The study's results beside the paper's numbers, as one markdown table per finding (``figures/results.md``).
 
 Everything is read from MLflow through :mod:`experiments.analysis`; nothing here trains or simulates. The
-paper's numbers (Aithal & Balaprakash, ``shared/paper/maltese.tex``) are quoted in :data:`PAPER` with the
+paper's numbers (Aithal & Balaprakash, "MaLTESE: Large-Scale Simulation-Driven Machine Learning for
+Transient Driving Cycles", ISC High Performance 2019, LNCS 11501) are quoted in :data:`PAPER` with the
 section they come from. A study that has not been run yet gives a line saying so instead of a table.
 """
 
