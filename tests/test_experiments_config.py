@@ -1,4 +1,4 @@
-"""Every option of every config group composes, and what it configures can be built (docs/design.md §4, STYLE 4/7)."""
+"""Every option of every config group composes, and what it configures can be built (docs/design.md §4)."""
 
 from __future__ import annotations
 

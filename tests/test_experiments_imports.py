@@ -1,4 +1,4 @@
-"""Importing pmodes and surrogate loads neither hydra nor mlflow (docs/design.md §2, STYLE 1); experiments does."""
+"""Importing pmodes and surrogate loads neither hydra nor mlflow (docs/design.md §2); experiments does."""
 
 import json
 import subprocess

@@ -1,4 +1,4 @@
-"""Numba's on-disk cache under several processes at once (STYLE.md point 13; numba #10128)."""
+"""Numba's on-disk cache under several processes at once (numba #10128)."""
 
 import json
 import os

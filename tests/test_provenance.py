@@ -64,8 +64,14 @@ def test_a_command_line_edit_keeps_the_digest_and_a_data_edit_changes_it(package
     before, after = _digest_after(lambda: cli.write_text(cli.read_text() + "\nX = 1\n"))
     assert before == after
     recipe = package_copy / "data" / "commutes.toml"
-    before, after = _digest_after(lambda: recipe.write_text(recipe.read_text() + "\n# edited\n"))
+    text = recipe.read_text()
+    before, after = _digest_after(lambda: recipe.write_text(text + "\n# a comment\n"))
+    assert before == after
+    before, after = _digest_after(lambda: recipe.write_text(text.replace('name = "urban_1"', 'name = "urban_one"')))
     assert before != after
+    licence = package_copy / "data" / "drive_cycles" / "LICENSES.md"
+    before, after = _digest_after(lambda: licence.write_text(licence.read_text() + "\nMore text.\n"))
+    assert before == after
 
 
 def test_dataset_key_ignores_a_docstring_edit_and_follows_the_physics(package_copy):

@@ -35,7 +35,7 @@ __all__ = ["run", "split_seeds", "instantiate_model", "evaluate"]
 
 
 def split_seeds(seed: int) -> dict[str, int]:
-    """Named child seeds of the root seed (STYLE 9): model, transfer."""
+    """Named child seeds of the root seed (numpy SeedSequence.spawn, one per use): model, transfer."""
     children = np.random.SeedSequence(int(seed)).spawn(2)
     return {name: int(child.generate_state(1)[0] >> 1) for name, child in zip(("model", "transfer"), children)}
 

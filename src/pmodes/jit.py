@@ -8,7 +8,7 @@ On-disk caching. Compiling the engine kernels takes tens of seconds, so compiled
 the numbers, docstrings and comments ignored): numba's own cache key only looks at the decorated function's
 file, so editing a kernel it calls would otherwise reuse stale machine code (numba issue #6845). Numba writes a cache entry to a temporary file and renames it, which is atomic on a
 local file system; ``tests/test_jit_cache.py`` compiles from several processes at once into one empty cache
-and checks the results (STYLE.md point 13, numba #10128). ``PMODES_NUMBA_CACHE=0`` turns caching off; a
+and checks the results (numba #10128). ``PMODES_NUMBA_CACHE=0`` turns caching off; a
 ``NUMBA_CACHE_DIR`` set by the user is respected as is.
 """
 

@@ -6,7 +6,8 @@ data (cycles, vehicles, commutes, campaign design). Command lines, plotting, the
 its store only move numbers around, so they are left out.
 
 :func:`physics_digest` hashes them. Python sources are hashed by their syntax tree with docstrings removed
-(``ast.dump``), so comments, docstrings and formatting do not count; data files by their bytes. The numba
+(``ast.dump``), so comments, docstrings and formatting do not count; TOML files by their parsed content;
+other data files (the cycle and vehicle CSVs) by their bytes; the documentation beside the data not at all. The numba
 cache directory (:mod:`pmodes.jit`), the ECU map cache (:mod:`pmodes.drive.calibration`) and the dataset
 cache key of the study runner (:func:`experiments.data.cache_key`) are all keyed by it, and every HDF5 file
 of a campaign carries it as the attribute ``pmodes_physics_digest``.
@@ -20,6 +21,8 @@ from __future__ import annotations
 import ast
 import functools
 import hashlib
+import json
+import tomllib
 from pathlib import Path
 
 __all__ = ["PHYSICS_PACKAGES", "physics_sources", "physics_digest", "normalised_source"]
@@ -30,7 +33,9 @@ PHYSICS_PACKAGES = ("thermo", "engine", "drive", "vehicle", "data")
 #: Single modules outside those packages that determine the numbers.
 PHYSICS_MODULES = ("jit.py", "drive.py", "ecu.py", "campaign/cases.py", "campaign/design.py", "campaign/config.py")
 #: Files inside PHYSICS_PACKAGES that only read, print or draw.
-NON_PHYSICS_FILES = ("cli.py", "plot.py", "__main__.py", "README.md")
+NON_PHYSICS_FILES = ("cli.py", "plot.py", "__main__.py")
+#: Documentation (READMEs, licences) next to the data.
+NON_PHYSICS_SUFFIXES = (".md", ".txt")
 
 
 def physics_sources() -> list[Path]:
@@ -38,7 +43,8 @@ def physics_sources() -> list[Path]:
     paths = [PACKAGE_ROOT / name for name in PHYSICS_MODULES]
     for package in PHYSICS_PACKAGES:
         for path in (PACKAGE_ROOT / package).rglob("*"):
-            if path.is_file() and path.name not in NON_PHYSICS_FILES and "__pycache__" not in path.parts:
+            if (path.is_file() and path.name not in NON_PHYSICS_FILES and path.suffix not in NON_PHYSICS_SUFFIXES
+                    and "__pycache__" not in path.parts):
                 paths.append(path)
     return sorted((p for p in paths if p.exists()), key=lambda p: p.relative_to(PACKAGE_ROOT).as_posix())
 
@@ -54,7 +60,10 @@ def _strip_docstrings(tree: ast.AST) -> ast.AST:
 
 
 def normalised_source(path: Path) -> bytes:
-    """What of a file counts: a Python module's syntax tree without docstrings, or a data file's bytes."""
+    """What of a file counts: a Python module's syntax tree without docstrings, a TOML file's parsed content
+    (comments and layout do not count), or a data file's bytes."""
+    if path.suffix == ".toml":
+        return json.dumps(tomllib.loads(path.read_text(encoding="utf-8")), sort_keys=True).encode()
     if path.suffix != ".py":
         return path.read_bytes()
     tree = _strip_docstrings(ast.parse(path.read_bytes(), filename=str(path)))
