@@ -209,6 +209,19 @@ def build_inputs(n_points=None, **fields) -> np.ndarray:
     return stacked
 
 
+def commanded_dilution(internal_egr_fraction, external_egr_fraction=0.0):
+    """The kernel's ``internal_egr_fraction`` column: internal (valve-timing) + external EGR [-].
+
+    The kernel has one dilution input; it keeps the column name ``internal_egr_fraction`` (cycle.INPUT_FIELDS)
+    but holds the sum, which :func:`build_inputs` validates under that name (0-0.5) like each part here.
+    """
+    internal = np.asarray(internal_egr_fraction, dtype=np.float64)
+    external = np.asarray(external_egr_fraction, dtype=np.float64)
+    for name, part in (("internal_egr_fraction", internal), ("external_egr_fraction", external)):
+        _validate(name, np.atleast_1d(part), lower=0.0, upper=0.5, allowed="0 <= fraction <= 0.5")
+    return internal + external
+
+
 def _validate_phi(inputs: np.ndarray, fuel: Fuel, engine: EngineGeometry = SI_2L_4CYL_PFI) -> None:
     phi_min, phi_max = (CI_PHI_MIN, CI_PHI_MAX) if engine.combustion == "ci" else (PHI_MIN, PHI_MAX)
     fuel_mass = inputs[:, cycle.INP["fuel_mass_kg"]]
@@ -251,6 +264,7 @@ def simulate(
     *,
     specific_humidity_kg_per_kg=0.0,
     internal_egr_fraction=DEFAULT_INTERNAL_EGR_FRACTION,
+    external_egr_fraction=0.0,
     inlet_pressure_pa=STANDARD_PRESSURE_PA,
     inlet_temperature_k=298.15,
     spark_advance_deg_btdc=None,
@@ -278,9 +292,13 @@ def simulate(
     specific_humidity_kg_per_kg : array_like
         Water vapour per dry air [kg/kg].
     internal_egr_fraction : array_like
-        Internal EGR from valve timing, a mass fraction of fresh charge + EGR [-]. The gas left in the
-        clearance volume (from p_exh, V_c and ``residual_temperature_k``) is added by the model; the total is
-        the output ``residual_fraction``.
+        Internal EGR from valve timing, a mass fraction of fresh charge + EGR [-].
+    external_egr_fraction : array_like
+        EGR the engine control adds (external EGR, or cam-phasing dilution scheduled by an ECU map) [-].
+        The engine sees one commanded dilution, ``internal_egr_fraction + external_egr_fraction`` (the
+        kernel's input column ``internal_egr_fraction`` holds this total, see :func:`commanded_dilution`).
+        The gas left in the clearance volume (from p_exh, V_c and ``residual_temperature_k``) is added by
+        the model; the total trapped residual is the output ``residual_fraction``.
     inlet_pressure_pa, inlet_temperature_k : array_like
         Intake-manifold state; the charge is heated by ``INTAKE_HEATING_K`` before mixing with the residual.
     spark_advance_deg_btdc : array_like, optional
@@ -311,7 +329,7 @@ def simulate(
         air_mass_kg=air_mass_kg,
         fuel_mass_kg=fuel_mass_kg,
         specific_humidity_kg_per_kg=specific_humidity_kg_per_kg,
-        internal_egr_fraction=internal_egr_fraction,
+        internal_egr_fraction=commanded_dilution(internal_egr_fraction, external_egr_fraction),
         inlet_pressure_pa=inlet_pressure_pa,
         inlet_temperature_k=inlet_temperature_k,
         spark_advance_deg_btdc=combustion_timing(engine, spark_advance_deg_btdc, injection_timing_deg_btdc),
@@ -355,7 +373,9 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     kwargs.setdefault("wall_temperature_k", engine.wall_temperature_k)
     kwargs["spark_advance_deg_btdc"] = combustion_timing(engine, kwargs.get("spark_advance_deg_btdc"),
                                                          kwargs.pop("injection_timing_deg_btdc", None))
-    defaults = dict(specific_humidity_kg_per_kg=0.0, internal_egr_fraction=DEFAULT_INTERNAL_EGR_FRACTION, inlet_pressure_pa=STANDARD_PRESSURE_PA,
+    kwargs["internal_egr_fraction"] = commanded_dilution(
+        kwargs.get("internal_egr_fraction", DEFAULT_INTERNAL_EGR_FRACTION), kwargs.pop("external_egr_fraction", 0.0))
+    defaults = dict(specific_humidity_kg_per_kg=0.0, inlet_pressure_pa=STANDARD_PRESSURE_PA,
                     inlet_temperature_k=298.15, residual_temperature_k=1000.0,
                     ambient_pressure_pa=STANDARD_PRESSURE_PA)
     for key, value in defaults.items():

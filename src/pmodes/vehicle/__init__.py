@@ -33,11 +33,14 @@ from pmodes.vehicle.road_load import (
     tractive_demand,
 )
 from pmodes.vehicle.vehicle import (
+    ACCESSORY_POWER_TEST_W,
+    DRIVELINE_EFFICIENCY_CURRENT,
     Vehicle,
     load_vehicle,
     load_vehicles,
     progressive_gear_ratios,
     read_vehicles_csv,
+    with_test_defaults,
 )
 
 __all__ = [
@@ -49,4 +52,5 @@ __all__ = [
     "EnergyBalance", "WheelDemand", "energy_bookkeeping", "road_load_energy_j", "road_load_force_n",
     "tractive_demand",
     "Vehicle", "load_vehicle", "load_vehicles", "progressive_gear_ratios", "read_vehicles_csv",
+    "ACCESSORY_POWER_TEST_W", "DRIVELINE_EFFICIENCY_CURRENT", "with_test_defaults",
 ]

@@ -60,6 +60,17 @@ Idle, redline and rated speed
     speed 6,000 / 4,000 rpm.
 Accessory load
     ``aux_load_kw`` when given (4 rows), otherwise 700 W (the FASTSim default).
+Current test cars (:func:`with_test_defaults`, used by the drive model)
+    The two FASTSim defaults above are conservative for MY2015-2022 cars on the dynamometer tests. For
+    those :func:`with_test_defaults` replaces a *derived* driveline efficiency by
+    :data:`DRIVELINE_EFFICIENCY_CURRENT` (manual 0.96, automated manual / DCT 0.95, automatic 0.95: 6-10
+    speed planetary gearboxes with early converter lock-up; CVT 0.91: belt and pump losses; gearbox and
+    final drive together) and a derived accessory load by :data:`ACCESSORY_POWER_TEST_W` = 400 W
+    (alternator load with A/C and lights off: engine management, ignition, injectors, fuel pump, at ~65 %
+    alternator efficiency; coolant and oil pumps are part of the engine friction). These are per
+    transmission class, the same for every vehicle, and values a row gives (``trans_eff``,
+    ``aux_load_kw``) are kept. They were set after the first EPA comparison showed a bias by transmission
+    class (see the EPA report, ``tools/epa_fuel_economy_report.py``).
 Engine size
     ``engine_displacement_l`` when given (316 rows), otherwise rated power / typical specific power
     (55 kW/L diesel, 65 kW/L gasoline; 1 row). ``engine_cylinders`` when given (315 rows), otherwise the
@@ -77,7 +88,7 @@ import csv
 import math
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 
 __all__ = [
@@ -89,6 +100,9 @@ __all__ = [
     "RATIO_SPREAD_AUTOMATIC",
     "RATIO_SPREAD_MANUAL",
     "TURBO_SPECIFIC_POWER_KW_PER_L",
+    "DRIVELINE_EFFICIENCY_CURRENT",
+    "ACCESSORY_POWER_TEST_W",
+    "with_test_defaults",
 ]
 
 GRAVITY_MPS2 = 9.81  # FASTSim's value, used with its road-load parameters
@@ -109,6 +123,10 @@ FINAL_DRIVE_DEFAULT = 3.5
 ROTATING_MASS_FRACTION = 0.03
 ACCESSORY_POWER_DEFAULT_W = 700.0
 DRIVELINE_EFFICIENCY_DEFAULT = {"manual": 0.94, "automated_manual": 0.93, "automatic": 0.92, "cvt": 0.88}
+#: Driveline efficiency of current test cars by transmission class (module docstring, "Current test cars").
+DRIVELINE_EFFICIENCY_CURRENT = {"manual": 0.96, "automated_manual": 0.95, "automatic": 0.95, "cvt": 0.91}
+#: Accessory load on the dynamometer tests [W] (module docstring, "Current test cars").
+ACCESSORY_POWER_TEST_W = 400.0
 ENGINE_SPEEDS_RPM = {  # fuel: (idle, rated power, redline)
     "gasoline": (700.0, 6000.0, 6500.0),
     "diesel": (750.0, 4000.0, 4500.0),
@@ -474,3 +492,18 @@ def load_vehicle(vehicle_id: str) -> Vehicle:
         if vehicle.vehicle_id == vehicle_id:
             return vehicle
     raise KeyError(f"no bundled vehicle with vehicle_id {vehicle_id!r}")
+
+
+def with_test_defaults(vehicle: Vehicle) -> Vehicle:
+    """The vehicle with the current-test-car driveline efficiency and accessory load where the row did not
+    give them (:data:`DRIVELINE_EFFICIENCY_CURRENT`, :data:`ACCESSORY_POWER_TEST_W`; module docstring)."""
+    changes = {}
+    if "driveline_efficiency" in vehicle.derived_fields:
+        if vehicle.transmission_kind == "automatic" and vehicle.launch_device == "clutch":
+            style = "automated_manual"
+        else:
+            style = vehicle.transmission_kind
+        changes["driveline_efficiency"] = DRIVELINE_EFFICIENCY_CURRENT.get(style, vehicle.driveline_efficiency)
+    if "accessory_power_w" in vehicle.derived_fields:
+        changes["accessory_power_w"] = ACCESSORY_POWER_TEST_W
+    return replace(vehicle, **changes) if changes else vehicle
