@@ -1,4 +1,4 @@
-"""Stand-in case simulators for the campaign tests (``pmodes.drive`` is being built on another branch).
+"""Stand-in case simulators for the campaign tests: fast substitutes for ``pmodes.drive`` (``simulate_case``).
 
 Both have the signature of :func:`pmodes.campaign.simulate_case` and are deterministic functions of the case.
 They are real physics on a reduced scope, not random numbers, and live here, never in ``src``:

@@ -1,6 +1,6 @@
 """A case simulator for the experiment tests: ``campaign_standin.driveline_standin`` plus the study's columns.
 
-``pmodes.drive`` (which will produce the 10 ML inputs and 5 targets) is not in this tree yet. This stand-in
+It stands in for ``pmodes.drive`` (which produces the 10 ML inputs and 5 targets, at seconds per case). It
 runs the real road-load/driveline stand-in of the campaign tests and derives every column that
 ``conf/dataset/paper.yaml`` lists, by name, from it: inputs from the case parameters and the driveline
 (fuel flow, rpm, gear), targets as smooth, strictly positive functions of those (not physics; they exist

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pmodes import drive, ecu
+from pmodes import drive
+from pmodes.drive import actuators, calibration, maps as ecu_maps
 from pmodes.cli import main
 from pmodes.thermo import ISO_OCTANE, N_DODECANE
 from pmodes.vehicle import DriveCycle, load_cycle, load_vehicle
@@ -54,16 +55,16 @@ def test_gasoline_rows_keep_the_spark_ignition_engine():
 
 
 def test_diesel_ecu_is_unthrottled_fuel_led_and_boosted():
-    engine = ecu.engine_for(2.0, 4, True, "ci")
-    maps = ecu.calibrate(engine, N_DODECANE, True, 110.0)
-    p_amb = ecu.NOMINAL.ambient_pressure_pa
-    assert np.allclose(maps.inlet_pressure_pa[:, 0], ecu.CI_MIN_INLET_PRESSURE_RATIO * p_amb)  # no throttle
-    assert np.allclose(maps.phi[:, 0], ecu.CI_MIN_PHI) and np.allclose(maps.phi[:, -1], ecu.CI_SMOKE_LIMIT_PHI)
-    assert 1.8 < maps.boost_pressure_ratio_max <= ecu.MAX_BOOST_PRESSURE_RATIO
+    engine = drive.engine_for(2.0, 4, True, "ci")
+    maps = drive.calibrate(engine, N_DODECANE, True, 110.0)
+    p_amb = drive.NOMINAL.ambient_pressure_pa
+    assert np.allclose(maps.inlet_pressure_pa[:, 0], ecu_maps.CI_MIN_INLET_PRESSURE_RATIO * p_amb)  # no throttle
+    assert np.allclose(maps.phi[:, 0], actuators.CI_MIN_PHI) and np.allclose(maps.phi[:, -1], actuators.CI_SMOKE_LIMIT_PHI)
+    assert 1.8 < maps.boost_pressure_ratio_max <= calibration.MAX_BOOST_PRESSURE_RATIO
     assert np.all(np.diff(maps.brake_torque_nm, axis=1) > 0.0)
     assert np.all(maps.external_egr_fraction == 0.0)
     timing = maps.injection_timing_deg_btdc
-    low, high = ecu.CI_TIMING_LIMITS_DEG
+    low, high = actuators.CI_TIMING_LIMITS_DEG
     assert np.all((timing >= low) & (timing <= high))
     assert timing[-3, -1] > timing[3, -1]  # advanced with speed (the delay and burn grow in crank angle)
     full = maps.full_load_torque_nm(np.array([2000.0]))[0]
@@ -72,8 +73,8 @@ def test_diesel_ecu_is_unthrottled_fuel_led_and_boosted():
 
 @pytest.mark.parametrize("rpm,torque_nm", [(1500.0, 30.0), (2000.0, 50.0), (2000.0, 80.0), (2500.0, 100.0)])
 def test_part_load_bsfc_is_better_than_the_si_engine_at_the_same_brake_load_and_speed(rpm, torque_nm):
-    maps_si = ecu.calibrate(ecu.engine_for(2.0, 4, False), ISO_OCTANE, False)
-    maps_ci = ecu.calibrate(ecu.engine_for(2.0, 4, True, "ci"), N_DODECANE, True, 110.0)
+    maps_si = drive.calibrate(drive.engine_for(2.0, 4, False), ISO_OCTANE, False)
+    maps_ci = drive.calibrate(drive.engine_for(2.0, 4, True, "ci"), N_DODECANE, True, 110.0)
     bsfc = []
     for maps in (maps_si, maps_ci):
         load = maps.load_for_torque(np.array([rpm]), np.array([torque_nm]))
@@ -174,5 +175,5 @@ def test_engine_only_dyno_trace_of_a_diesel_vehicle_runs_the_diesel_engine():
     s = r.series
     np.testing.assert_allclose(s["fuel_flow_g_per_s"], trace.fuel_flow_g_per_s, rtol=1e-9)
     assert np.all(np.diff(s["brake_torque_nm"]) > 0.0)
-    assert s["inlet_pressure_pa"][0] > 0.9 * ecu.NOMINAL.ambient_pressure_pa  # unthrottled
-    assert s["inlet_pressure_pa"][-1] > 1.3 * ecu.NOMINAL.ambient_pressure_pa  # boosted
+    assert s["inlet_pressure_pa"][0] > 0.9 * drive.NOMINAL.ambient_pressure_pa  # unthrottled
+    assert s["inlet_pressure_pa"][-1] > 1.3 * drive.NOMINAL.ambient_pressure_pa  # boosted

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pmodes import drive, ecu
+from pmodes import drive, provenance
+from pmodes.drive import calibration
+from pmodes.thermo import ISO_OCTANE
 from pmodes.vehicle import DriveCycle, DynoTrace, load_cycle, load_vehicles
 
 STEP = 2.0  # crank-angle step for fast tests (results within ~1 % of 1 deg, see test_step_size_changes_fuel_little)
@@ -117,7 +119,7 @@ def test_dyno_trace_run_reproduces_the_given_fuel_flow(nominal):
 
 
 def test_ecu_maps_have_mbt_spark_and_full_load_enrichment():
-    maps = ecu.calibrate(ecu.engine_for(2.0, 4, False))
+    maps = drive.calibrate(drive.engine_for(2.0, 4, False))
     assert np.all(np.diff(maps.brake_torque_nm, axis=1) > 0.0)
     assert np.all(maps.phi[:, -1] > 1.05) and np.all(maps.phi[:, 0] == 1.0)
     # spark advances with engine speed at fixed load (longer burn in crank angle)
@@ -126,12 +128,56 @@ def test_ecu_maps_have_mbt_spark_and_full_load_enrichment():
 
 def test_ecu_disk_cache_round_trips(tmp_path, monkeypatch):
     monkeypatch.setenv("PMODES_CACHE_DIR", str(tmp_path))
-    engine = ecu.engine_for(1.0, 3, False)
-    maps = ecu.calibrate.__wrapped__(engine)
+    engine = drive.engine_for(1.0, 3, False)
+    maps = drive.calibrate.__wrapped__(engine)
     files = list((tmp_path / "ecu").glob("*.npz"))
     assert len(files) == 1
-    again = ecu.calibrate.__wrapped__(engine)
+    again = drive.calibrate.__wrapped__(engine)
     assert np.array_equal(maps.brake_torque_nm, again.brake_torque_nm)
+
+
+@pytest.fixture()
+def edited_source(monkeypatch, tmp_path):
+    """edit(relative_path, change): physics_digest() then sees the file as changed by ``change`` (text -> text),
+    through an edited copy under tmp_path; the source tree itself is not touched."""
+    real = provenance.normalised_source
+
+    def edit(relative, change):
+        target = provenance.PACKAGE_ROOT / relative
+        text = target.read_text()
+        changed = change(text)
+        assert changed != text, f"the edit left {relative} unchanged"
+        copy = tmp_path / f"edited_{target.name}"
+        copy.write_text(changed)
+        monkeypatch.setattr(provenance, "normalised_source", lambda path: real(copy if path == target else path))
+        provenance.physics_digest.cache_clear()
+
+    yield edit
+    provenance.physics_digest.cache_clear()  # monkeypatch restores normalised_source after this
+
+
+def test_ecu_disk_cache_is_invalidated_by_a_thermo_change_but_not_by_a_docstring_edit(tmp_path, monkeypatch,
+                                                                                     edited_source):
+    monkeypatch.setenv("PMODES_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("PMODES_ECU_DISK_CACHE", raising=False)
+    engine = drive.engine_for(1.0, 3, False)
+    key = calibration.cache_key(engine, ISO_OCTANE, False, None, calibration.CALIBRATION_STEP_DEG)
+    path = calibration.disk_cache_path(key)
+    maps = drive.calibrate.__wrapped__(engine)
+    assert sorted((tmp_path / "ecu").glob("*.npz")) == [path]
+
+    edited_source("thermo/humidity.py", lambda text: text.replace(
+        '"""Water saturation pressure [Pa], Magnus form', '"""Saturation pressure of water [Pa], Magnus form'))
+    assert calibration.disk_cache_path(key) == path  # docstrings do not count
+    again = drive.calibrate.__wrapped__(engine)
+    assert sorted((tmp_path / "ecu").glob("*.npz")) == [path]
+    assert np.array_equal(again.brake_torque_nm, maps.brake_torque_nm)
+
+    edited_source("thermo/humidity.py", lambda text: text.replace("610.94 * np.exp", "610.95 * np.exp"))
+    changed = calibration.disk_cache_path(key)
+    assert changed != path  # a thermo constant does
+    drive.calibrate.__wrapped__(engine)
+    assert sorted((tmp_path / "ecu").glob("*.npz")) == sorted([path, changed])
 
 
 def test_second_state_pass_carries_the_simulated_exhaust_temperature_into_the_residual(nominal):

@@ -2,7 +2,7 @@
 
 For every vehicle of the vehicle file whose road load comes from EPA coast-down coefficients, simulate the
 hot UDDS (compared with ``derived_hot_udds_mpg_from_bags23``) and the HWFET (compared with
-``epa_raw_hwfet_mpg``), warm engine, iso-octane converted to gasoline litres (pmodes.drive docstring), with
+``epa_raw_hwfet_mpg``), warm engine, iso-octane converted to gasoline litres (pmodes.drive.fuel_economy docstring), with
 deceleration fuel cut-off on (the test vehicles have it) and the ``economy`` shift schedule (the default drive
 mode of a production transmission control unit shifts up early, lugging to ~1,100-1,200 rpm; the ``normal``
 preset keeps 8-10 speed automatics two gears below top on the HWFET). Prints a table and the median and 90th percentile
@@ -14,7 +14,7 @@ Usage::
     python tools/epa_fuel_economy_report.py --fuel diesel     # the diesel rows (vehicles_diesel.csv)
 
 ``--fuel diesel`` compares the diesel vehicles (driven with the diesel engine, n-dodecane converted to diesel
-gallons, pmodes.drive docstring) with the same method; its bound is :data:`DIESEL_MEDIAN_BOUND` (15 %,
+gallons, pmodes.drive.fuel_economy docstring) with the same method; its bound is :data:`DIESEL_MEDIAN_BOUND` (15 %,
 issue 7) on the median absolute error per cycle.
 
 Fuel is the ECU's open-loop command (maps calibrated at the ECU's own crank-angle step), so fuel economy does

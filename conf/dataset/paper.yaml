@@ -5,7 +5,7 @@ test:                        # metric prefix -> campaign dataset
   test_1b: test-data-1b      # 4 random cases
 limit: null                  # simulate only the first N cases of each dataset (smoke runs); part of the cache key
 # The column lists mirror pmodes.drive.ML_INPUT_COLUMNS / ML_TARGET_COLUMNS (checked by
-# tests/test_experiments_config.py once pmodes.drive exists); keep the same order.
+# tests/test_experiments_config.py); keep the same order.
 inputs:
   - ambient_temperature_k
   - relative_humidity

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-COMMAND_MODULES = ("pmodes.engine.cli", "pmodes.drive_cli", "pmodes.campaign.cli")
+COMMAND_MODULES = ("pmodes.engine.cli", "pmodes.drive.cli", "pmodes.campaign.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:

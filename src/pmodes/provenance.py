@@ -28,7 +28,7 @@ PACKAGE_ROOT = Path(__file__).resolve().parent
 #: Sub-packages whose every module determines the numbers (except the files in NON_PHYSICS_FILES).
 PHYSICS_PACKAGES = ("thermo", "engine", "drive", "vehicle", "data")
 #: Single modules outside those packages that determine the numbers.
-PHYSICS_MODULES = ("jit.py", "drive.py", "ecu.py", "campaign/cases.py", "campaign/design.py", "campaign/config.py")
+PHYSICS_MODULES = ("jit.py", "campaign/cases.py", "campaign/design.py", "campaign/config.py")
 #: Files inside PHYSICS_PACKAGES that only read, print or draw.
 NON_PHYSICS_FILES = ("cli.py", "plot.py", "__main__.py", "README.md")
 

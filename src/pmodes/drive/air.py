@@ -1,0 +1,65 @@
+"""The charge of a drive-cycle operating point: charge temperature and trapped air (speed-density).
+
+Charge temperature
+    Naturally aspirated engines take in ambient air. Turbocharged engines use an intercooler: the charge
+    enters at T_amb + (1 - eps) dT_c, dT_c = T_amb ((PR)^((gamma-1)/gamma) - 1) / eta_c with the pressure
+    ratio PR = p_in / p_amb (at least 1), eta_c = :data:`COMPRESSOR_EFFICIENCY` = 0.70 and eps =
+    :data:`INTERCOOLER_EFFECTIVENESS` = 0.80.
+Air (speed-density)
+    Trapped dry air per cylinder and cycle m_a = eta_v (1 - x_v) p_in M_air / (R T_in) V_d (1 - x_r) /
+    (1 - x_r,nom), with eta_v = :data:`VOLUMETRIC_EFFICIENCY` (``air_mass_for_inlet_pressure`` of the engine
+    core), water mole fraction x_v = RH p_sat(T_amb) / p_amb (:mod:`pmodes.thermo.humidity`, physics.md §2)
+    and x_r the commanded dilution (swept internal EGR + the ECU's EGR): more dilution displaces fresh
+    charge. The ECU computes the same formula (:func:`ecu_trapped_air_mass_kg`) with the measured manifold
+    pressure and temperature (MAP and MAT sensors) and its own valve timing (it commands the internal EGR),
+    but with the nominal humidity (no humidity sensor), so off-nominal humidity shifts the actual AFR; no
+    lambda feedback corrects it (open loop). Torque is not re-targeted either: the throttle follows the
+    nominal torque map, so spark offset, compression ratio, charge density and dilution change the torque.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pmodes.drive.nominal import NOMINAL
+from pmodes.engine import EngineGeometry
+from pmodes.engine.api import dry_air_molar_mass_kg_per_mol
+from pmodes.thermo.humidity import water_mole_fraction
+from pmodes.thermo.species import R_J_PER_MOL_K
+
+__all__ = ["charge_temperature_k", "trapped_air_mass_kg", "ecu_trapped_air_mass_kg"]
+
+VOLUMETRIC_EFFICIENCY = 0.90
+COMPRESSOR_EFFICIENCY = 0.70
+INTERCOOLER_EFFECTIVENESS = 0.80
+
+
+def charge_temperature_k(ambient_temperature_k, inlet_pressure_pa, ambient_pressure_pa, turbocharged):
+    """Intake-manifold temperature [K]: ambient (NA) or after compressor and intercooler (module docstring)."""
+    t_amb = np.asarray(ambient_temperature_k, dtype=float)
+    if not turbocharged:
+        return t_amb + 0.0 * np.asarray(inlet_pressure_pa, dtype=float)
+    pr = np.maximum(np.asarray(inlet_pressure_pa, dtype=float) / ambient_pressure_pa, 1.0)
+    dt_c = t_amb * (pr ** (0.4 / 1.4) - 1.0) / COMPRESSOR_EFFICIENCY
+    return t_amb + (1.0 - INTERCOOLER_EFFECTIVENESS) * dt_c
+
+
+def trapped_air_mass_kg(engine: EngineGeometry, inlet_pressure_pa, inlet_temperature_k, water_fraction,
+                        residual_fraction):
+    """Dry air trapped per cylinder per cycle [kg] (speed-density, module docstring).
+
+    ``water_fraction`` is the water mole fraction of the intake air, ``residual_fraction`` the commanded
+    dilution (swept internal EGR + the ECU's EGR).
+    """
+    p_dry = np.asarray(inlet_pressure_pa, dtype=float) * (1.0 - np.asarray(water_fraction, dtype=float))
+    rho = p_dry * dry_air_molar_mass_kg_per_mol() / (R_J_PER_MOL_K * np.asarray(inlet_temperature_k, dtype=float))
+    displaced = (1.0 - np.asarray(residual_fraction, dtype=float)) / (1.0 - NOMINAL.internal_egr_fraction)
+    return VOLUMETRIC_EFFICIENCY * rho * engine.displacement_per_cylinder_m3 * displaced
+
+
+def ecu_trapped_air_mass_kg(engine: EngineGeometry, inlet_pressure_pa, inlet_temperature_k, residual_fraction):
+    """The ECU's estimate of the trapped air [kg]: measured MAP and MAT, the dilution it commands and the
+    nominal humidity (it has no humidity sensor; module docstring)."""
+    nom = NOMINAL
+    x_v_nom = float(water_mole_fraction(nom.ambient_temperature_k, nom.relative_humidity, nom.ambient_pressure_pa))
+    return trapped_air_mass_kg(engine, inlet_pressure_pa, inlet_temperature_k, x_v_nom, residual_fraction)

@@ -1,0 +1,109 @@
+"""The swept and scenario parameters of one drive-cycle run (:class:`DriveSettings`, validated on creation)."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+from pmodes.drive.nominal import NOMINAL
+from pmodes.thermo.humidity import saturation_pressure_pa
+from pmodes.vehicle import SHIFT_MODES
+
+__all__ = ["DriveSettings"]
+
+
+def _check_range(name, value, lower, upper):
+    if not (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+            and math.isfinite(value) and lower <= value <= upper):
+        raise ValueError(f"DriveSettings.{name} = {value!r} is not allowed: expected a number in [{lower}, {upper}]")
+
+
+@dataclass(frozen=True)
+class DriveSettings:
+    """Swept and scenario parameters of one drive-cycle run (validated; units in the names).
+
+    Parameters
+    ----------
+    spark_offset_deg : float
+        Added to the ECU's base spark [deg, + = advance], in [-20, 20] (gasoline vehicles; 0 for diesel).
+    injection_offset_deg : float
+        Added to the diesel ECU's start of injection [deg, + = earlier], in [-20, 20] (diesel vehicles; 0
+        for gasoline).
+    gear_ratio_scale : float
+        Multiplies every gear ratio (engine speed) [-], in [0.5, 2].
+    ambient_temperature_k : float
+        Ambient air temperature [K], in [230, 330].
+    relative_humidity : float
+        Ambient relative humidity [-], in [0, 1].
+    internal_egr_fraction : float
+        Swept internal EGR (valve timing) [-], in [0, 0.4]: a mass fraction of the charge. The ECU adds its
+        own EGR map on top (series ``external_egr_fraction``; the sum is ``commanded_egr_fraction``).
+    compression_ratio : float or None
+        Compression ratio (None: the engine's calibrated value), in [6, 22] (spark ignition 6-16 in practice,
+        diesel 14-20).
+    ambient_pressure_pa : float
+        Ambient pressure [Pa], in [50,000, 110,000].
+    shift_mode : str
+        ``economy``, ``normal`` or ``sport``.
+    road_grade_fraction : float
+        Road grade, rise over run [-], in [-0.3, 0.3].
+    wind_speed_mps : float
+        Head wind [m/s], in [-40, 40].
+    decel_fuel_cutoff : bool
+        Cut fuel while coasting above idle (off in the paper protocol: every second fuelled).
+    fuel_flow_scale, rpm_scale : float
+        Dataset transforms outside the calibration (the paper's test-data-2: fuel flow x1.2, rpm x0.83), in
+        [0.5, 2]. After the driveline and throttle are set, the engine speed is multiplied by ``rpm_scale``
+        and the injected fuel per cycle by s = ``fuel_flow_scale / rpm_scale``, so the fuel flow in g/s is
+        ``fuel_flow_scale`` times that of the untransformed case: the engine runs at a higher load and a lower
+        speed. On a vehicle run the inlet pressure is raised by the same s (throttle opened, or more boost),
+        up to the full-load inlet pressure, and the ECU's load, EGR and spark follow it, so the mixture stays at
+        the ECU's target except where the inlet pressure is at its limit (richer there). A dyno trace keeps
+        its own inlet pressure.
+    """
+
+    spark_offset_deg: float = 0.0
+    injection_offset_deg: float = 0.0
+    gear_ratio_scale: float = 1.0
+    # the nominal conditions the ECU is calibrated at (one definition: pmodes.drive.nominal.NOMINAL)
+    ambient_temperature_k: float = NOMINAL.ambient_temperature_k
+    relative_humidity: float = NOMINAL.relative_humidity
+    internal_egr_fraction: float = NOMINAL.internal_egr_fraction
+    compression_ratio: float | None = None
+    ambient_pressure_pa: float = NOMINAL.ambient_pressure_pa
+    shift_mode: str = "normal"
+    road_grade_fraction: float = 0.0
+    wind_speed_mps: float = 0.0
+    decel_fuel_cutoff: bool = False
+    fuel_flow_scale: float = 1.0
+    rpm_scale: float = 1.0
+
+    def __post_init__(self):
+        _check_range("spark_offset_deg", self.spark_offset_deg, -20.0, 20.0)
+        _check_range("injection_offset_deg", self.injection_offset_deg, -20.0, 20.0)
+        _check_range("gear_ratio_scale", self.gear_ratio_scale, 0.5, 2.0)
+        _check_range("ambient_temperature_k", self.ambient_temperature_k, 230.0, 330.0)
+        _check_range("relative_humidity", self.relative_humidity, 0.0, 1.0)
+        _check_range("internal_egr_fraction", self.internal_egr_fraction, 0.0, 0.4)
+        if self.compression_ratio is not None:
+            _check_range("compression_ratio", self.compression_ratio, 6.0, 22.0)
+        _check_range("ambient_pressure_pa", self.ambient_pressure_pa, 50.0e3, 110.0e3)
+        if self.shift_mode not in SHIFT_MODES:
+            raise ValueError(f"DriveSettings.shift_mode = {self.shift_mode!r} is not allowed: expected one of "
+                             f"{SHIFT_MODES}")
+        _check_range("road_grade_fraction", self.road_grade_fraction, -0.3, 0.3)
+        _check_range("wind_speed_mps", self.wind_speed_mps, -40.0, 40.0)
+        _check_range("fuel_flow_scale", self.fuel_flow_scale, 0.5, 2.0)
+        _check_range("rpm_scale", self.rpm_scale, 0.5, 2.0)
+        if not isinstance(self.decel_fuel_cutoff, bool):
+            raise ValueError(f"DriveSettings.decel_fuel_cutoff = {self.decel_fuel_cutoff!r} is not allowed: "
+                             "expected True or False")
+        p_v = self.relative_humidity * float(saturation_pressure_pa(self.ambient_temperature_k))
+        if p_v > 0.1 * self.ambient_pressure_pa:
+            raise ValueError(f"DriveSettings.relative_humidity = {self.relative_humidity!r} is not allowed at "
+                             f"ambient_temperature_k = {self.ambient_temperature_k!r}: water vapour above 10 % of "
+                             "the ambient pressure")
+

@@ -1,0 +1,409 @@
+"""Drive-cycle simulation: a speed trace (or dyno trace) -> per-second operating points -> engine cycles.
+
+Pipeline of :func:`simulate` (DESIGN §3.2-3.3)
+    1. Engine: the SI preset scaled to the vehicle's displacement and cylinder count, or the CI preset for a
+       diesel row (:func:`pmodes.drive.vehicles.engine_and_maps`, :func:`pmodes.drive.calibration.engine_for`);
+       turbocharged rows (``Vehicle.is_turbocharged``, inferred from the specific power when the row does not
+       say) get a boost map sized to the rated power.
+    2. ECU maps calibrated once per (engine, fuel, turbo, rated power) at nominal conditions
+       (:func:`pmodes.drive.calibration.calibrate`, cached in memory and on disk).
+    3. Operating points. Vehicle run (:func:`vehicle_operating_points`): the driveline
+       (:func:`pmodes.vehicle.run_driveline`) gives gear, engine speed and brake-torque demand per second,
+       accessory load and driveline efficiency included, with the ECU's full-load curve; the ECU turns the
+       demand into load and inlet pressure (throttle / boost) from the *nominal* torque map
+       (:func:`pmodes.drive.actuators.inlet_pressure_command`). At zero or negative demand the throttle
+       closes to the minimum inlet pressure and the engine stays fuelled (paper protocol), unless
+       ``decel_fuel_cutoff``. Dyno trace (:func:`dyno_operating_points`): speed and fuel flow as given, the
+       inlet pressure as given or from the nominal fuel map.
+    4. Dataset transform (test-data-2, ``DriveSettings.fuel_flow_scale`` / ``rpm_scale``): engine speed x
+       ``rpm_scale``; fuel per cycle x ``fuel_flow_scale / rpm_scale``, and on a vehicle run the throttle or
+       boost admits the air for it (:func:`transformed_charge`, :data:`TRANSFORM_AIR_ITERATIONS`
+       fixed-point steps on the inlet pressure).
+    5. ECU per second (:func:`ecu_charge`): EGR map, trapped air (speed-density at the *actual* state,
+       :mod:`pmodes.drive.air`), fuel (from the ECU's air estimate: measured manifold pressure and
+       temperature, its own valve timing, but nominal humidity; AFR target, no lambda feedback), base spark
+       or start of injection + the swept offset.
+    6. Transient state carried from second to second by first-order lags (time step 1 s, :func:`lag`):
+       wall temperature T_w -> T_w,ss = 390 K + 45 K u + 25 K N/N_rated with tau = :data:`WALL_TAU_S`
+       (30 s; cylinder liner/head metal), starting warm at the preset's 420 K (hot cycles); residual gas
+       temperature -> the previous second's exhaust temperature with tau = :data:`RESIDUAL_TAU_S` (1 s).
+       With ``state_passes=1`` (default, one batch of engine cycles) that exhaust temperature is the
+       nominal map's; ``state_passes=2`` reruns the batch with the simulated exhaust temperatures.
+    7. One batched call of the engine core for every second, with the swept internal EGR and the ECU's EGR
+       as two inputs (``internal_egr_fraction``, ``external_egr_fraction``; the engine sums them); outputs
+       per second (:func:`assemble_series`, :mod:`pmodes.drive.columns`) and totals
+       (:func:`pmodes.drive.fuel_economy.drive_totals`).
+
+Diesel vehicles
+    A row whose ``fuel`` is ``diesel`` is driven with the diesel engine and the diesel ECU (no throttle: the
+    load is the fuel, boost by the inlet-pressure map, injection-timing table). The swept timing is
+    ``DriveSettings.injection_offset_deg`` (``spark_offset_deg`` must stay 0, and the other way round for
+    gasoline rows); the series carry ``injection_timing_deg_btdc`` in place of ``spark_advance_deg_btdc``,
+    plus soot and the CI combustion outputs (:data:`pmodes.drive.columns.DIESEL_OUTPUT_COLUMNS`).
+
+The time constants :data:`WALL_TAU_S`, :data:`RESIDUAL_TAU_S` and :data:`TRANSFORM_AIR_ITERATIONS` are read
+from this module at call time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pmodes.drive.actuators import external_egr, inlet_pressure_command, timing_command
+from pmodes.drive.air import charge_temperature_k, ecu_trapped_air_mass_kg, trapped_air_mass_kg
+from pmodes.drive.columns import DIESEL_OUTPUT_COLUMNS, ENGINE_OUTPUT_COLUMNS
+from pmodes.drive.fuel_economy import drive_totals
+from pmodes.drive.maps import EcuMaps
+from pmodes.drive.nominal import NOMINAL
+from pmodes.drive.result import DriveResult
+from pmodes.drive.settings import DriveSettings
+from pmodes.drive.vehicles import default_vehicle, drive_vehicle, engine_and_maps, vehicle_fuel
+from pmodes.engine import EngineGeometry
+from pmodes.engine import simulate as engine_simulate
+from pmodes.engine.api import commanded_dilution
+from pmodes.thermo.fuel import Fuel
+from pmodes.thermo.humidity import specific_humidity_kg_per_kg, water_mole_fraction
+from pmodes.vehicle import DriveCycle, DynoTrace, Vehicle, run_driveline
+
+__all__ = ["simulate", "WALL_TAU_S", "RESIDUAL_TAU_S", "TRANSFORM_AIR_ITERATIONS"]
+
+WALL_TAU_S = 30.0
+RESIDUAL_TAU_S = 1.0
+#: Fixed-point iterations on the inlet pressure that admits the air for a transformed fuel flow (test-data-2).
+TRANSFORM_AIR_ITERATIONS = 4
+
+
+@dataclass(frozen=True)
+class OperatingPoints:
+    """What the trace and the driveline fix per second, before the ECU meters air and fuel.
+
+    ``load`` and ``inlet_pressure_pa`` are the ECU's (vehicle run) or the trace's; a dyno trace also fixes
+    the fuel per cycle (``fuel_per_cycle_kg``; None on a vehicle run) and may fix the air-fuel ratio.
+    """
+
+    time_s: np.ndarray
+    speed_mps: np.ndarray
+    gear: np.ndarray
+    gear_ratio: np.ndarray
+    rpm: np.ndarray
+    torque_demand_nm: np.ndarray
+    fuel_cutoff: np.ndarray
+    torque_limited: np.ndarray
+    load: np.ndarray
+    inlet_pressure_pa: np.ndarray
+    fuel_per_cycle_kg: np.ndarray | None = None
+    air_fuel_ratio: np.ndarray | None = None
+    driveline: object = None
+
+
+@dataclass(frozen=True)
+class Charge:
+    """The ECU's actuator settings and the actual charge of every point (per cylinder and cycle)."""
+
+    load: np.ndarray
+    inlet_pressure_pa: np.ndarray
+    external_egr_fraction: np.ndarray  # the ECU's EGR map
+    commanded_egr_fraction: np.ndarray  # swept internal EGR + the ECU's EGR
+    inlet_temperature_k: np.ndarray
+    air_per_cycle_kg: np.ndarray
+    fuel_per_cycle_kg: np.ndarray | None = None
+
+
+def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | None = None, *,
+             fuel: Fuel | None = None, step_deg: float = 1.0, n_slices: int = 4,
+             state_passes: int = 1) -> DriveResult:
+    """Simulate a drive cycle (or an engine dyno trace) second by second.
+
+    Parameters
+    ----------
+    cycle : DriveCycle or DynoTrace
+        Speed trace (vehicle run: D + 1 samples give D one-second points) or dyno trace (engine-only run, one
+        point per sample: rpm and fuel flow given; the air from ``air_fuel_ratio`` when given, the inlet
+        pressure from ``inlet_pressure_pa`` when given, else from inverting the ECU's nominal fuel map).
+    vehicle : Vehicle, optional
+        Default :func:`pmodes.drive.default_vehicle`.
+    settings : DriveSettings, optional
+        Default ``DriveSettings()`` (nominal conditions).
+    fuel : Fuel, optional
+        Fuel of the engine; default :func:`pmodes.drive.vehicle_fuel` (iso-octane for gasoline rows,
+        n-dodecane for diesel rows, which are driven with the diesel engine).
+    step_deg : float
+        Crank-angle step of the engine core [deg].
+    n_slices : int
+        Burned-gas elements of the engine core (NO resolution).
+    state_passes : int
+        1: residual temperature from the nominal map's exhaust temperature; 2: rerun with the simulated one.
+
+    Returns
+    -------
+    DriveResult
+        ``series``: one entry per one-second interval (:data:`pmodes.drive.SERIES_COLUMNS`); ``totals``:
+        distance_km, fuel_kg, fuel_l_per_100km, mpg, co2/no/co/hc g per km and more. Deterministic.
+    """
+    vehicle = drive_vehicle(default_vehicle() if vehicle is None else vehicle)
+    settings = DriveSettings() if settings is None else settings
+    if not isinstance(settings, DriveSettings):
+        raise TypeError(f"settings must be a DriveSettings, got {type(settings).__name__}")
+    if state_passes not in (1, 2):
+        raise ValueError(f"state_passes = {state_passes!r} is not allowed: expected 1 or 2")
+    fuel = vehicle_fuel(vehicle) if fuel is None else fuel
+    engine, maps = engine_and_maps(vehicle, fuel)
+    _check_timing_offsets(settings, engine, vehicle)
+    points = _operating_points(cycle, vehicle, engine, maps, settings)
+    # dataset transform (test-data-2): engine speed x rpm_scale (1 in the paper protocol)
+    points = replace(points, rpm=points.rpm * settings.rpm_scale)
+    charge = ecu_charge(points, engine, maps, settings, fuel)
+    inputs = _engine_inputs(points, charge, engine, maps, settings)
+    t_res = residual_temperature_k(maps.lookup("exhaust_temperature_k", points.rpm, charge.load))
+    out, t_res = _run_engine(inputs, t_res, state_passes, engine, fuel, step_deg, n_slices)
+    ci = engine.combustion == "ci"
+    series = assemble_series(points, charge, settings, inputs, t_res, out, ci)
+    totals = drive_totals(series, cycle, fuel, ci)
+    return DriveResult(series=series, totals=totals, settings=settings, vehicle=vehicle,
+                       cycle_name=getattr(cycle, "name", ""), maps=maps, driveline=points.driveline, cycle=cycle)
+
+
+def _check_timing_offsets(settings: DriveSettings, engine: EngineGeometry, vehicle: Vehicle) -> None:
+    """The swept timing offset must be the engine's: spark (SI) or start of injection (CI)."""
+    if engine.combustion == "ci" and settings.spark_offset_deg != 0.0:
+        raise ValueError(f"DriveSettings.spark_offset_deg = {settings.spark_offset_deg!r} is not allowed for the "
+                         f"diesel vehicle {vehicle.vehicle_id!r}: use injection_offset_deg")
+    if engine.combustion != "ci" and settings.injection_offset_deg != 0.0:
+        raise ValueError(f"DriveSettings.injection_offset_deg = {settings.injection_offset_deg!r} is not allowed "
+                         f"for the gasoline vehicle {vehicle.vehicle_id!r}: use spark_offset_deg")
+
+
+# ------------------------------------------------------------------------------------ operating points
+def _operating_points(cycle, vehicle, engine, maps, settings) -> OperatingPoints:
+    if isinstance(cycle, DynoTrace):
+        return dyno_operating_points(cycle, engine, maps, settings.ambient_pressure_pa)
+    if not isinstance(cycle, DriveCycle):
+        raise TypeError(f"cycle must be a DriveCycle or DynoTrace, got {type(cycle).__name__}")
+    return vehicle_operating_points(cycle, vehicle, maps, settings)
+
+
+def dyno_operating_points(cycle: DynoTrace, engine: EngineGeometry, maps: EcuMaps,
+                          ambient_pressure_pa: float) -> OperatingPoints:
+    """One point per dyno sample: engine speed and fuel flow as given; the inlet pressure as given (its load
+    from the map's pressure axis) or, when the trace has none, from the nominal fuel map inverted at the
+    given fuel flow."""
+    n = len(cycle)  # every dyno sample is one operating point
+    rpm = np.asarray(cycle.engine_speed_rpm[:n], dtype=float)
+    fuel_flow = np.asarray(cycle.fuel_flow_g_per_s[:n], dtype=float)
+    if np.any(rpm <= 0.0):
+        k = int(np.flatnonzero(rpm <= 0.0)[0])
+        raise ValueError(f"{cycle.source or cycle.name}: field 'rpm', row {k + 1}: value {rpm[k]!r}: an "
+                         "engine-only run needs rpm > 0")
+    cycles_per_s = rpm * engine.n_cylinders / 120.0
+    if cycle.inlet_pressure_pa is not None:
+        p_in = np.asarray(cycle.inlet_pressure_pa[:n], dtype=float)
+        load = maps.load_for_inlet_pressure(rpm, p_in)
+    else:
+        load = maps.load_for_fuel_flow(rpm, fuel_flow)
+        p_in = maps.inlet_pressure_for_load(rpm, load, ambient_pressure_pa)
+    afr = None if cycle.air_fuel_ratio is None else np.asarray(cycle.air_fuel_ratio[:n], dtype=float)
+    return OperatingPoints(
+        time_s=np.asarray(cycle.time_s[:n], dtype=float), speed_mps=np.zeros(n), gear=np.zeros(n, dtype=np.int64),
+        gear_ratio=np.zeros(n), rpm=rpm, torque_demand_nm=np.full(n, np.nan), fuel_cutoff=fuel_flow <= 0.0,
+        torque_limited=np.zeros(n, dtype=bool), load=load, inlet_pressure_pa=p_in,
+        fuel_per_cycle_kg=fuel_flow * 1e-3 / cycles_per_s, air_fuel_ratio=afr)
+
+
+def vehicle_operating_points(cycle: DriveCycle, vehicle: Vehicle, maps: EcuMaps,
+                             settings: DriveSettings) -> OperatingPoints:
+    """One point per second of a speed trace: the driveline's gear, engine speed and torque demand, and the
+    ECU's load and inlet pressure for that demand."""
+    amb_scale = settings.ambient_pressure_pa / NOMINAL.ambient_pressure_pa
+
+    def full_load(r):
+        # at altitude the full-load torque falls about with the available inlet pressure
+        return maps.full_load_torque_nm(r) * amb_scale
+
+    driveline = run_driveline(cycle, vehicle, settings.shift_mode,
+                              road_grade_fraction=settings.road_grade_fraction,
+                              wind_speed_mps=settings.wind_speed_mps,
+                              gear_ratio_scale=settings.gear_ratio_scale, max_engine_torque_nm=full_load,
+                              decel_fuel_cutoff=settings.decel_fuel_cutoff)
+    cutoff = driveline.fuel_cutoff.copy()
+    load, p_in = inlet_pressure_command(maps, driveline.engine_speed_rpm, driveline.engine_torque_demand_nm,
+                                        cutoff, amb_scale)
+    return OperatingPoints(
+        time_s=driveline.time_s, speed_mps=driveline.speed_mps, gear=driveline.gear,
+        gear_ratio=driveline.total_ratio, rpm=driveline.engine_speed_rpm,
+        torque_demand_nm=driveline.engine_torque_demand_nm, fuel_cutoff=cutoff,
+        torque_limited=driveline.torque_limited.copy(), load=load, inlet_pressure_pa=p_in, driveline=driveline)
+
+
+# ------------------------------------------------------------------------------ ECU actuators and charge
+def _charge(engine, maps, settings, rpm, load, p_in, water_fraction) -> Charge:
+    """EGR map, commanded dilution, charge temperature and trapped air at a given load and inlet pressure."""
+    egr = external_egr(load, settings.internal_egr_fraction, engine.combustion)
+    dilution = commanded_dilution(settings.internal_egr_fraction, egr)
+    t_in = charge_temperature_k(settings.ambient_temperature_k, p_in, settings.ambient_pressure_pa,
+                                maps.turbocharged)
+    air = trapped_air_mass_kg(engine, p_in, t_in, water_fraction, dilution)
+    return Charge(load=load, inlet_pressure_pa=p_in, external_egr_fraction=egr, commanded_egr_fraction=dilution,
+                  inlet_temperature_k=t_in, air_per_cycle_kg=air)
+
+
+def ecu_charge(points: OperatingPoints, engine: EngineGeometry, maps: EcuMaps, settings: DriveSettings,
+               fuel: Fuel) -> Charge:
+    """The ECU's EGR, the actual trapped air and the fuel per cycle of every point (pipeline steps 4-5).
+
+    Vehicle run: the ECU meters the fuel from its own air estimate and the phi target. Dyno trace: the fuel
+    is the trace's, and so is the air where the trace gives the air-fuel ratio.
+    """
+    x_v = float(water_mole_fraction(settings.ambient_temperature_k, settings.relative_humidity,
+                                    settings.ambient_pressure_pa))
+    charge = _charge(engine, maps, settings, points.rpm, points.load, points.inlet_pressure_pa, x_v)
+    afr_s = fuel.stoichiometric_afr()
+    if points.fuel_per_cycle_kg is None:
+        air_ecu = ecu_trapped_air_mass_kg(engine, charge.inlet_pressure_pa, charge.inlet_temperature_k,
+                                          charge.commanded_egr_fraction)
+        phi_target = maps.lookup("phi", points.rpm, charge.load)
+        fuel_cyc = np.where(points.fuel_cutoff, 0.0, phi_target * air_ecu / afr_s)
+    else:
+        fuel_cyc = points.fuel_per_cycle_kg
+        if points.air_fuel_ratio is not None:
+            air = np.where(fuel_cyc > 0.0, fuel_cyc * points.air_fuel_ratio, charge.air_per_cycle_kg)
+            charge = replace(charge, air_per_cycle_kg=air)
+    scale = settings.fuel_flow_scale / settings.rpm_scale
+    fuel_cyc = fuel_cyc * scale  # fuel flow in g/s x fuel_flow_scale
+    if scale != 1.0 and points.fuel_per_cycle_kg is None:
+        charge = transformed_charge(charge, fuel_cyc, scale, points.rpm, engine, maps, settings, x_v, afr_s)
+    return replace(charge, fuel_per_cycle_kg=fuel_cyc)
+
+
+def transformed_charge(charge: Charge, fuel_per_cycle_kg, scale, rpm, engine, maps, settings, water_fraction,
+                       stoichiometric_afr) -> Charge:
+    """Dataset transform on a vehicle run: the throttle (or the boost) admits the air for the extra fuel per
+    cycle, up to full load; the ECU then reads the new manifold pressure (load, EGR, and so spark).
+
+    Only where the inlet pressure is at its limit does the mixture get richer than the ECU's target.
+    Fixed-point iteration on the inlet pressure (trapped air is nearly proportional to it); the last pass
+    only sets the final charge. The diesel's load is its fuel and stays.
+    """
+    p_cap = maps.max_inlet_pressure(rpm) * (settings.ambient_pressure_pa / NOMINAL.ambient_pressure_pa)
+    p_in = np.minimum(charge.inlet_pressure_pa * scale, p_cap)
+    load = charge.load
+    for iteration in range(TRANSFORM_AIR_ITERATIONS + 1):
+        if engine.combustion != "ci":
+            load = maps.load_for_inlet_pressure(rpm, p_in)
+        charge = _charge(engine, maps, settings, rpm, load, p_in, water_fraction)
+        if iteration < TRANSFORM_AIR_ITERATIONS:
+            air_target = fuel_per_cycle_kg * stoichiometric_afr / maps.lookup("phi", rpm, load)
+            p_in = np.where(fuel_per_cycle_kg > 0.0,
+                            np.minimum(p_in * air_target / charge.air_per_cycle_kg, p_cap), p_in)
+    return charge
+
+
+# ------------------------------------------------------------------------------------ carried state
+def lag(target, initial, tau_s):
+    """First-order lag x_i = x_{i-1} + a (target_{i-1} - x_{i-1}), a = 1 - exp(-1 s / tau); x_0 = initial."""
+    a = 1.0 - math.exp(-1.0 / tau_s)
+    out = np.empty_like(target)
+    x = float(initial)
+    for i in range(target.size):
+        out[i] = x
+        x += a * (target[i] - x)
+    return out
+
+
+def wall_temperature_k(engine: EngineGeometry, rpm, load):
+    """Cylinder wall temperature per second [K]: lag (:data:`WALL_TAU_S`) towards 390 K + 45 K u +
+    25 K N/N_rated, starting at the engine's (warm) wall temperature."""
+    t_wall_ss = 390.0 + 45.0 * load + 25.0 * rpm / engine.rated_speed_rpm
+    return lag(t_wall_ss, engine.wall_temperature_k, WALL_TAU_S)
+
+
+def residual_temperature_k(exhaust_temperature_k):
+    """Residual gas temperature per second [K]: lag (:data:`RESIDUAL_TAU_S`) of the exhaust temperature,
+    clipped to the engine core's range."""
+    return np.clip(lag(exhaust_temperature_k, exhaust_temperature_k[0], RESIDUAL_TAU_S), 400.0, 1500.0)
+
+
+# ---------------------------------------------------------------------------------------- engine core
+def _engine_inputs(points, charge, engine, maps, settings) -> dict:
+    """The engine core's per-point inputs (all but the residual temperature)."""
+    ci = engine.combustion == "ci"
+    offset = settings.injection_offset_deg if ci else settings.spark_offset_deg
+    timing_name = "injection_timing_deg_btdc" if ci else "spark_advance_deg_btdc"
+    omega = float(specific_humidity_kg_per_kg(settings.ambient_temperature_k, settings.relative_humidity,
+                                              settings.ambient_pressure_pa))
+    return {
+        "rpm": points.rpm, "air_mass_kg": charge.air_per_cycle_kg, "fuel_mass_kg": charge.fuel_per_cycle_kg,
+        "specific_humidity_kg_per_kg": omega,
+        "internal_egr_fraction": settings.internal_egr_fraction,  # swept (valve timing)
+        "external_egr_fraction": charge.external_egr_fraction,  # the ECU's map
+        "inlet_pressure_pa": charge.inlet_pressure_pa, "inlet_temperature_k": charge.inlet_temperature_k,
+        timing_name: timing_command(maps, points.rpm, charge.load, offset),
+        "compression_ratio": engine.compression_ratio if settings.compression_ratio is None
+        else settings.compression_ratio,
+        "wall_temperature_k": wall_temperature_k(engine, points.rpm, charge.load),
+        "ambient_pressure_pa": settings.ambient_pressure_pa,
+    }
+
+
+def _run_engine(inputs, t_residual, state_passes, engine, fuel, step_deg, n_slices):
+    """One batch of engine cycles (two with ``state_passes=2``); returns (outputs, residual temperature)."""
+    out = engine_simulate(**inputs, residual_temperature_k=t_residual, engine=engine, fuel=fuel,
+                          step_deg=step_deg, n_slices=n_slices)
+    if state_passes == 2:
+        t_residual = residual_temperature_k(out["exhaust_temperature_k"])
+        out = engine_simulate(**inputs, residual_temperature_k=t_residual, engine=engine, fuel=fuel,
+                              step_deg=step_deg, n_slices=n_slices)
+    return out, t_residual
+
+
+# ------------------------------------------------------------------------------------------- series
+def assemble_series(points: OperatingPoints, charge: Charge, settings: DriveSettings, inputs: dict,
+                    t_residual, out: dict, ci: bool) -> dict:
+    """The per-second series (:mod:`pmodes.drive.columns`; this column order is the CSV's)."""
+    n = points.rpm.size
+    timing_name = "injection_timing_deg_btdc" if ci else "spark_advance_deg_btdc"
+    fuel_flow = out["fuel_flow_g_per_s"]
+    air_flow = out["air_flow_g_per_s"]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        afr_actual = np.where(fuel_flow > 0.0, air_flow / fuel_flow, np.nan)
+    series = {
+        "time_s": np.asarray(points.time_s, dtype=float),
+        "speed_mps": np.asarray(points.speed_mps, dtype=float),
+        "gear": np.asarray(points.gear, dtype=np.int64),
+        "rpm": np.asarray(points.rpm, dtype=float),
+        "torque_demand_nm": np.asarray(points.torque_demand_nm, dtype=float),
+        "load_fraction": charge.load,
+        "throttle_or_boost_ratio": charge.inlet_pressure_pa / settings.ambient_pressure_pa,
+        "inlet_temperature_k": charge.inlet_temperature_k,
+        "specific_humidity_kg_per_kg": np.full(n, inputs["specific_humidity_kg_per_kg"]),
+        "external_egr_fraction": charge.external_egr_fraction,
+        "commanded_egr_fraction": charge.commanded_egr_fraction,  # swept internal EGR + ECU EGR
+        "residual_fraction": out["residual_fraction"],  # total trapped residual incl. the clearance-volume gas
+        "wall_temperature_k": inputs["wall_temperature_k"],
+        "residual_temperature_k": t_residual,
+        "fuel_cutoff": np.asarray(points.fuel_cutoff, dtype=bool),
+        "torque_limited": np.asarray(points.torque_limited, dtype=bool),
+        # the 10 ML inputs
+        "ambient_temperature_k": np.full(n, float(settings.ambient_temperature_k)),
+        "relative_humidity": np.full(n, float(settings.relative_humidity)),
+        "internal_egr_fraction": np.full(n, float(settings.internal_egr_fraction)),
+        "compression_ratio": np.full(n, float(inputs["compression_ratio"])),
+        timing_name: inputs[timing_name],
+        "gear_ratio": np.asarray(points.gear_ratio, dtype=float),
+        "fuel_flow_g_per_s": fuel_flow,
+        "air_fuel_ratio": afr_actual,
+        "inlet_pressure_pa": charge.inlet_pressure_pa,
+        "intake_air_mass_mg_per_cycle": charge.air_per_cycle_kg * 1e6,
+        "air_flow_g_per_s": air_flow,
+        # the 5 ML targets
+        "exhaust_temperature_k": out["exhaust_temperature_k"],
+        "exhaust_pressure_pa": out["exhaust_pressure_pa"],
+        "no_ppm": out["no_ppm"],
+        "co_ppm": out["co_ppm"],
+        "torque_nm": out["gross_indicated_torque_nm"],
+    }
+    for name in ENGINE_OUTPUT_COLUMNS + (DIESEL_OUTPUT_COLUMNS if ci else ()):
+        series[name] = out[name]
+    return series
