@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import pmodes
 from pmodes.cli import main
 from pmodes.vehicle import load_cycle
 
-VEHICLE_HEADER_ROW = "/work/shared/vehicles/vehicles.csv"
+#: The bundled vehicle table (a real row to corrupt).
+VEHICLE_HEADER_ROW = Path(pmodes.__file__).parent / "data" / "vehicles" / "vehicles.csv"
 
 
 def write_trace(path, speeds, times=None):

@@ -36,20 +36,21 @@ def add_parser(subparsers) -> None:
                    "default the bundled vehicles")
     p.add_argument("--vehicle-id", "--vehicle", dest="vehicle_id", action="append", metavar="ID",
                    help="vehicle id (repeatable; default: all rows of --vehicle-file, else the default vehicle)")
-    p.add_argument("--spark-offset-deg", type=float, default=0.0, help="spark offset from the ECU map [deg] "
+    p.add_argument("--spark-offset-deg", type=float, help="spark offset from the ECU map [deg] "
                    "(gasoline vehicles)")
-    p.add_argument("--injection-offset-deg", type=float, default=0.0, help="start-of-injection offset from the "
+    p.add_argument("--injection-offset-deg", type=float, help="start-of-injection offset from the "
                    "diesel ECU map [deg, + = earlier] (diesel vehicles: a row whose fuel is diesel is driven with "
                    "the diesel engine)")
-    p.add_argument("--gear-ratio-scale", type=float, default=1.0, help="scale of every gear ratio [-]")
-    p.add_argument("--ambient-temperature-k", type=float, default=298.15, help="ambient temperature [K]")
-    p.add_argument("--relative-humidity", type=float, default=0.5, help="relative humidity [-]")
-    p.add_argument("--internal-egr-fraction", type=float, default=0.05, help="internal EGR fraction [-]")
+    p.add_argument("--gear-ratio-scale", type=float, help="scale of every gear ratio [-] (default 1)")
+    p.add_argument("--ambient-temperature-k", type=float, help="ambient temperature [K] (default: the ECU's "
+                   "nominal conditions, pmodes.drive.NOMINAL, as for every unset option)")
+    p.add_argument("--relative-humidity", type=float, help="relative humidity [-]")
+    p.add_argument("--internal-egr-fraction", type=float, help="internal EGR fraction [-]")
     p.add_argument("--compression-ratio", type=float, help="compression ratio (default: the engine's)")
-    p.add_argument("--ambient-pressure-pa", type=float, default=101325.0, help="ambient pressure [Pa]")
-    p.add_argument("--shift-mode", default="normal", help="economy, normal or sport")
-    p.add_argument("--road-grade-fraction", type=float, default=0.0, help="road grade, rise over run [-]")
-    p.add_argument("--wind-speed-mps", type=float, default=0.0, help="head wind [m/s]")
+    p.add_argument("--ambient-pressure-pa", type=float, help="ambient pressure [Pa]")
+    p.add_argument("--shift-mode", help="economy, normal or sport (default normal)")
+    p.add_argument("--road-grade-fraction", type=float, help="road grade, rise over run [-]")
+    p.add_argument("--wind-speed-mps", type=float, help="head wind [m/s]")
     p.add_argument("--decel-fuel-cutoff", action="store_true", help="cut fuel while coasting (off: paper protocol)")
     p.add_argument("--step-deg", type=float, default=1.0, help="engine crank-angle step [deg]")
     p.add_argument("--json", action="store_true", help="print one JSON list, an object per (vehicle, cycle)")
@@ -116,17 +117,20 @@ def run(args) -> int:
         return 2
 
 
+#: Command-line options that set DriveSettings fields of the same name.
+SETTINGS_OPTIONS = ("spark_offset_deg", "injection_offset_deg", "gear_ratio_scale", "ambient_temperature_k",
+                    "relative_humidity", "internal_egr_fraction", "compression_ratio", "ambient_pressure_pa",
+                    "shift_mode", "road_grade_fraction", "wind_speed_mps")
+
+
 def _run(args) -> int:
     from pmodes import drive
     from pmodes.vehicle import load_cycle, load_vehicles, read_cycle_csv, read_dyno_trace_csv, read_vehicles_csv
 
-    settings = drive.DriveSettings(
-        spark_offset_deg=args.spark_offset_deg, injection_offset_deg=args.injection_offset_deg, gear_ratio_scale=args.gear_ratio_scale,
-        ambient_temperature_k=args.ambient_temperature_k, relative_humidity=args.relative_humidity,
-        internal_egr_fraction=args.internal_egr_fraction, compression_ratio=args.compression_ratio,
-        ambient_pressure_pa=args.ambient_pressure_pa, shift_mode=args.shift_mode,
-        road_grade_fraction=args.road_grade_fraction, wind_speed_mps=args.wind_speed_mps,
-        decel_fuel_cutoff=bool(args.decel_fuel_cutoff))
+    given = {name: getattr(args, name) for name in SETTINGS_OPTIONS}
+    # unset options keep DriveSettings' own defaults (one definition of the nominal conditions)
+    settings = drive.DriveSettings(**{k: v for k, v in given.items() if v is not None},
+                                   decel_fuel_cutoff=bool(args.decel_fuel_cutoff))
     if args.dyno_file:
         cycles = [read_dyno_trace_csv(args.dyno_file)]
     elif args.cycle_file:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from pmodes.drive.maps import EcuMaps
 from pmodes.drive.settings import DriveSettings
@@ -28,7 +28,6 @@ class DriveResult:
     maps: EcuMaps
     driveline: object = None
     cycle: object = None
-    extra: dict = field(default_factory=dict)
 
     def __len__(self):
         return int(self.series["time_s"].size)
