@@ -9,6 +9,7 @@ import pytest
 from campaign_standin import driveline_standin, engine_standin, failing_standin
 
 from pmodes.campaign import (
+    FORMAT_VERSION,
     CampaignConfigError,
     CaseOptions,
     StoreError,
@@ -32,7 +33,8 @@ def test_merged_file_describes_itself(serial_1a):
     columns, attrs = read_dataset(serial_1a)
     for key in ("format_version", "package_version", "git_revision", "config", "seed", "dataset", "simulator"):
         assert key in attrs
-    assert attrs["format_version"] == 1 and attrs["dataset"] == "test-data-1a"
+    assert attrs["format_version"] == FORMAT_VERSION == 2 and attrs["dataset"] == "test-data-1a"
+    assert len(attrs["content_sha256"]) == 64
     assert attrs["seed"] == attrs["config"]["seed"]
     assert attrs["simulator"] == "campaign_standin:driveline_standin"
     assert set(attrs["units"]) == set(columns)  # a units attribute on every column

@@ -3,6 +3,8 @@
 :func:`build_dataset` is the Python API used by the CLI and by the experiment runner. Everything that can
 be wrong with the inputs (dataset name, levels, executor, limit, output directory, an existing campaign of
 another configuration in the same place) raises before the first case starts.
+Nothing found on disk is trusted: shards are verified before they count as done and again while they are
+merged (:mod:`pmodes.campaign.store`).
 """
 
 from __future__ import annotations
@@ -233,6 +235,11 @@ def build_dataset(name, out_dir, executor="process", workers=None, limit=None, q
                   config=None, options: CaseOptions | None = None) -> Path:
     """Simulate dataset ``name`` (resuming from earlier shards) and merge it into ``out_dir/name.h5``.
 
+    Only shards that verify count as done (:func:`pmodes.campaign.store.verified_case_ids`): a bad one is
+    moved to ``name.parts/rejected/``, logged and simulated again. The run holds an ``flock`` on the shards
+    (``name.parts/.lock``) from the manifest check to the end of the merge: a second identical campaign on the
+    same ``out_dir`` waits for it, then finds the cases done.
+
     Parameters
     ----------
     name : str
@@ -266,17 +273,31 @@ def build_dataset(name, out_dir, executor="process", workers=None, limit=None, q
     _check_output_dir(out_dir)
     cases = dataset_cases(name, resolved, limit)
     parts = store.parts_dir(out_dir, name)
-    store.check_manifest(parts, _fingerprint(name, resolved, options, simulate_fn))
-    store.remove_stale_temporaries(parts)
-    finished = store.finished_case_ids(parts, cases)
-    todo = [case for case in cases if case.case_id not in finished]
-    if not quiet or todo:
-        print(f"{name}: {len(cases)} cases, {len(finished)} already done, {len(todo)} to simulate "
-              f"({executor} executor)", file=sys.stderr, flush=True)
-    run_cases(todo, parts, executor=executor, workers=workers, quiet=quiet, simulate_fn=simulate_fn,
-              options=options, label=name)
     out_path = out_dir / f"{name}.h5"
-    summary = store.merge(out_path, parts, cases, _root_attrs(name, resolved, options, simulate_fn, selection, limit))
+    attrs = _root_attrs(name, resolved, options, simulate_fn, selection, limit)
+    # One campaign at a time on these shards: a second identical one waits here, then finds them done.
+    with store.campaign_lock(parts):
+        store.check_manifest(parts, _fingerprint(name, resolved, options, simulate_fn))
+        removed = store.remove_stale_temporaries(parts, out_path)
+        if removed:
+            print(f"{name}: removed {len(removed)} temporary file(s) left by a killed run", file=sys.stderr,
+                  flush=True)
+        for attempt in (1, 2):
+            finished = store.verified_case_ids(parts, cases)  # a bad shard is moved aside, its case redone
+            todo = [case for case in cases if case.case_id not in finished]
+            if not quiet or todo:
+                print(f"{name}: {len(cases)} cases, {len(finished)} already done, {len(todo)} to simulate "
+                      f"({executor} executor)", file=sys.stderr, flush=True)
+            run_cases(todo, parts, executor=executor, workers=workers, quiet=quiet, simulate_fn=simulate_fn,
+                      options=options, label=name)
+            try:
+                summary = store.merge(out_path, parts, cases, attrs)
+                break
+            except store.ShardError as exc:  # a shard went bad after it was verified or written: redo it once
+                if attempt == 2:
+                    raise
+                print(f"{name}: the merge rejected {exc.path}; simulating its case again", file=sys.stderr,
+                      flush=True)
     if summary["n_failed"]:
         print(f"{name}: {summary['n_failed']} of {summary['n_cases']} cases failed; their errors are in "
               f"{out_path}:/failed and {parts / 'failed'}; re-run the same command to retry them",
