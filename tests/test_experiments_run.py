@@ -7,6 +7,7 @@ directory, so they find the datasets cached.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -17,6 +18,7 @@ import numpy as np
 import pytest
 
 import mlflow
+from pmodes.campaign import read_dataset
 
 from experiments import analysis  # noqa: E402
 from experiments.compose import compose_config  # noqa: E402
@@ -77,6 +79,9 @@ def test_run_logs_metrics_params_config_inputs_predictions_and_model(lm_run, stu
     assert dataset.name == "train-data-1" and Path(tags["path"]).is_file()
     assert tags["path"].startswith(str(study["data"])) and len(tags["sha256"]) == 64
     assert dataset.digest == tags["sha256"][:32]
+    # the logged checksums are those of the file as it is: whole-file and (verified) content checksum
+    assert tags["sha256"] == hashlib.sha256(Path(tags["path"]).read_bytes()).hexdigest()
+    assert tags["content_sha256"] == read_dataset(tags["path"])[1]["content_sha256"]
     frame = analysis.predictions(r.info.run_id, "test_1a", study["uri"])
     assert len(frame) == 2 * 30 and {f"observed_{t}" for t in TARGETS} <= set(frame.columns)
 

@@ -5,7 +5,7 @@ Cache layout (``paths.data_dir``)::
     <data_dir>/<key>/key.json          what the key was derived from (human-readable)
     <data_dir>/<key>/<dataset>.h5      pmodes.campaign.build_dataset's merged file
     <data_dir>/<key>/<dataset>.parts/  its shards (a killed build resumes from them)
-    <data_dir>/<key>/<dataset>.h5.sha256  cached content hash (size and mtime checked)
+    <data_dir>/<key>/<dataset>.h5.sha256  cached whole-file hash (see below)
 
 ``key`` is the first 16 hex digits of the SHA-256 of the resolved campaign configuration
 (``pmodes.campaign.load_config`` of the ``sampling`` group: levels, commutes, seed and dataset
@@ -16,6 +16,14 @@ numbers changes the key; the executor and the worker count do not (the campaign 
 across executors). A complete file (no failed cases) is reused as is; otherwise ``build_dataset``
 resumes it. Builds of one key are serialised by an ``flock`` on ``<key>/.lock``, so parallel jobs of a
 sweep simulate each dataset once.
+
+Nothing on disk is trusted: every merged file carries the SHA-256 of its content (``content_sha256``, see
+:mod:`pmodes.campaign.store`), which :func:`ensure_dataset` recomputes before a file is used (cached or just
+built) and :func:`load_xy` recomputes again from the data it reads. A file that cannot be read (truncated, a
+corrupt chunk) or does not match its checksum (edited, through h5py or otherwise) is refused with
+:class:`DatasetCorruptError`, naming it and how to rebuild it; it is never silently reused. The whole-file
+SHA-256 logged to MLflow is cached in the ``.sha256`` sidecar, trusted only while the file's size, mtime,
+ctime, inode and verified content checksum are those it was computed for.
 
 Training-set size: ``train_size = k x (points per case)`` takes the first ``k`` cases of the
 training set (the paper's 1,500 ... 96,000 points = 1 ... 64 drive cycles); anything else is an error.
@@ -28,27 +36,34 @@ import dataclasses
 import fcntl
 import hashlib
 import json
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DatasetError", "DatasetRef", "ModelData", "campaign_config", "case_options", "simulator_fn",
-           "cache_key", "ensure_dataset", "load_xy", "first_cases", "file_sha256"]
+__all__ = ["DatasetError", "DatasetCorruptError", "DatasetRef", "ModelData", "campaign_config", "case_options",
+           "simulator_fn", "cache_key", "ensure_dataset", "verify_dataset", "load_xy", "first_cases",
+           "file_sha256"]
 
 
 class DatasetError(ValueError):
     """A dataset cannot serve the run (missing columns, too few points, bad train_size)."""
 
 
+class DatasetCorruptError(DatasetError):
+    """A dataset file cannot be read or does not match its content checksum (the message says how to rebuild)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class DatasetRef:
-    """A dataset on disk: campaign name, path, content hash and cache key."""
+    """A dataset on disk: campaign name, path, whole-file hash, cache key and verified content checksum."""
 
     name: str
     path: Path
     sha256: str
     key: str
+    content_sha256: str = ""
 
 
 @dataclasses.dataclass
@@ -128,22 +143,59 @@ def cache_key(cfg) -> tuple[str, dict]:
     return hashlib.sha256(text.encode()).hexdigest()[:16], description
 
 
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file, cached next to it (recomputed when its size or mtime changes)."""
-    path = Path(path)
+def _stamp(path: Path, content_sha256: str) -> dict:
     stat = path.stat()
+    return {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns, "ctime_ns": stat.st_ctime_ns, "inode": stat.st_ino,
+            "content_sha256": content_sha256}
+
+
+def file_sha256(path: Path, content_sha256: str | None = None) -> str:
+    """SHA-256 of a file, cached next to it in ``<file>.sha256``.
+
+    The cache is used only while the file's size, mtime, ctime (which putting the mtime back changes) and
+    inode are those it was computed for, and ``content_sha256`` (the file's embedded content checksum, just
+    verified by the caller) is the same; otherwise the file is hashed again. ``content_sha256=None`` (a file
+    that is not a campaign dataset): size, mtime, ctime and inode only.
+    """
+    path = Path(path)
     sidecar = path.with_name(path.name + ".sha256")
-    stamp = {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns}
-    with contextlib.suppress(OSError, ValueError, KeyError):
+    stamp = _stamp(path, content_sha256 or "")
+    with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
         cached = json.loads(sidecar.read_text())
-        if {k: cached[k] for k in stamp} == stamp:
+        if {k: cached[k] for k in stamp} == stamp and len(cached["sha256"]) == 64:
             return cached["sha256"]
     digest = hashlib.sha256()
     with open(path, "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
-    sidecar.write_text(json.dumps({**stamp, "sha256": digest.hexdigest()}))
+    if _stamp(path, content_sha256 or "") == stamp:  # unchanged while it was read: cache it
+        tmp = sidecar.with_name(f".{sidecar.name}.tmp-{os.getpid()}")
+        with contextlib.suppress(OSError):
+            tmp.write_text(json.dumps({**stamp, "sha256": digest.hexdigest()}))
+            os.replace(tmp, sidecar)
     return digest.hexdigest()
+
+
+def rebuild_hint(path: Path) -> str:
+    """How to rebuild a refused dataset file."""
+    path = Path(path)
+    return (f"to rebuild it, delete it (rm '{path}') and re-run the same job: it is merged again from its "
+            f"verified shards in {path.parent / (path.stem + '.parts')}, and any bad shard is simulated again")
+
+
+def _refused(exc) -> DatasetCorruptError:
+    return DatasetCorruptError(f"refusing dataset {exc.path}: it {exc.problem}; {rebuild_hint(exc.path)}")
+
+
+def verify_dataset(path: Path) -> str:
+    """The content checksum of a merged dataset file, recomputed from its data; DatasetCorruptError if bad."""
+    from pmodes.campaign.store import DatasetFileError
+    from pmodes.campaign.store import verify_dataset as verify
+
+    try:
+        return verify(path)
+    except DatasetFileError as exc:
+        raise _refused(exc) from exc
 
 
 @contextlib.contextmanager
@@ -157,20 +209,28 @@ def _locked(directory: Path):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _complete(path: Path) -> bool:
-    if not path.is_file():
-        return False
+def _needs_build(path: Path) -> bool:
+    """True when ``path`` is missing or records failed or missing cases (a build resumes it).
+
+    A file that exists but cannot be read is not rebuilt here: it is refused by :func:`verify_dataset`.
+    """
+    if not path.exists():
+        return True
     import h5py
 
     try:
         with h5py.File(path, "r") as f:
-            return int(f.attrs["n_cases_failed"]) == 0 and int(f.attrs["n_cases_done"]) == int(f.attrs["n_cases"])
-    except (OSError, KeyError):
+            return int(f.attrs["n_cases_failed"]) != 0 or int(f.attrs["n_cases_done"]) != int(f.attrs["n_cases"])
+    except (OSError, KeyError, ValueError, TypeError):
         return False
 
 
 def ensure_dataset(cfg, name: str) -> DatasetRef:
-    """Reuse ``<data_dir>/<key>/<name>.h5`` when complete, else build (resume) it with the campaign API."""
+    """Reuse ``<data_dir>/<key>/<name>.h5`` when complete, else build (resume) it with the campaign API.
+
+    The file is verified against its content checksum either way (:func:`verify_dataset`); a bad file is
+    refused with DatasetCorruptError, never reused.
+    """
     from pmodes.campaign import build_dataset
 
     key, description = cache_key(cfg)
@@ -178,22 +238,37 @@ def ensure_dataset(cfg, name: str) -> DatasetRef:
     path = directory / f"{name}.h5"
     with _locked(directory):
         (directory / "key.json").write_text(json.dumps(description, sort_keys=True, indent=1))
-        if _complete(path):
-            print(f"{name}: cached {path}", file=sys.stderr, flush=True)
+        if not _needs_build(path):
+            content = verify_dataset(path)
+            print(f"{name}: cached {path} (content checksum verified)", file=sys.stderr, flush=True)
         else:
             sim = cfg.simulator
-            path = build_dataset(name, directory, executor=sim.executor, workers=sim.workers,
-                                 limit=cfg.dataset.limit, quiet=sim.quiet, simulate_fn=simulator_fn(sim),
-                                 config=campaign_config(cfg.sampling, sim.engine) or None,
-                                 options=case_options(sim, cfg.vehicle))
-        return DatasetRef(name=name, path=Path(path), sha256=file_sha256(path), key=key)
+            path = Path(build_dataset(name, directory, executor=sim.executor, workers=sim.workers,
+                                      limit=cfg.dataset.limit, quiet=sim.quiet, simulate_fn=simulator_fn(sim),
+                                      config=campaign_config(cfg.sampling, sim.engine) or None,
+                                      options=case_options(sim, cfg.vehicle)))
+            content = verify_dataset(path)
+        return DatasetRef(name=name, path=path, sha256=file_sha256(path, content), key=key,
+                          content_sha256=content)
 
 
 def load_xy(ref: DatasetRef, inputs, targets) -> ModelData:
-    """Read the input and target columns of a dataset (failed cases have no rows and are skipped)."""
-    from pmodes.campaign import read_dataset
+    """Read the input and target columns of a dataset (failed cases have no rows and are skipped).
 
-    columns, attrs = read_dataset(ref.path)
+    The content checksum is recomputed from the data read; a file that does not match it, or that is not
+    the one ``ref`` verified, is refused with DatasetCorruptError.
+    """
+    from pmodes.campaign import read_dataset
+    from pmodes.campaign.store import DatasetFileError
+
+    try:
+        columns, attrs = read_dataset(ref.path)
+    except DatasetFileError as exc:
+        raise _refused(exc) from exc
+    if ref.content_sha256 and attrs["content_sha256"] != ref.content_sha256:
+        raise DatasetCorruptError(f"refusing dataset {ref.path}: it was replaced after it was verified (content "
+                                  f"checksum {attrs['content_sha256']}, verified {ref.content_sha256}); "
+                                  "re-run the job")
     inputs, targets = tuple(inputs), tuple(targets)
     missing = [c for c in inputs + targets if c not in columns]
     if missing:

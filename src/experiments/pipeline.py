@@ -9,7 +9,7 @@ Flow
     5. take the first ``train_size`` cases, instantiate ``cfg.model`` (``random_state`` = seed.model),
        fit and time it, predict and time every test set, compute r/MAPE/MAE/RMSE per output;
     6. optionally adapt to ``transfer.dataset`` (``fit_transfer`` or retraining) and evaluate again;
-    7. log params, the resolved config, dataset inputs (path + SHA-256), metrics, predictions, the model
+    7. log params, the resolved config, dataset inputs (path + verified SHA-256s), metrics, predictions, the model
        with its signature; print a short table; return ``metrics[cfg.objective]``.
 
 Metric names: ``<test set>/<metric>/<output>`` (``test_1a/mape/no_ppm``), ``<test set>/<metric>/mean``,
@@ -90,9 +90,11 @@ def _log_dataset(ref: datasets.DatasetRef, context: str, columns) -> None:
         # a local path matches the local-artifact source twice in MLflow's registry; harmless
         warnings.filterwarnings("ignore", message="The specified dataset source can be interpreted")
         source = resolve_dataset_source(str(ref.path))
+    # Both checksums were verified by experiments.data (the content one recomputed from the file's data, the
+    # whole-file one recomputed unless the cache matches that file and content exactly).
     dataset = MetaDataset(source=source, name=ref.name, digest=ref.sha256[:32], schema=schema)
-    mlflow.log_input(dataset, context=context, tags={"sha256": ref.sha256, "path": str(ref.path),
-                                                     "cache_key": ref.key})
+    mlflow.log_input(dataset, context=context, tags={"sha256": ref.sha256, "content_sha256": ref.content_sha256,
+                                                     "path": str(ref.path), "cache_key": ref.key})
 
 
 def _requirements() -> list[str]:

@@ -5,7 +5,8 @@
   MLflow's cwd-relative default); other stores use the server's default unless
   ``tracking.artifact_location`` is set.
 * :func:`probe` reaches the store before anything is simulated or trained and raises
-  :class:`TrackingUnavailableError` if it cannot.
+  :class:`TrackingUnavailableError` if it cannot. A SQLite store's folder and file are checked for writing
+  first: MLflow would otherwise retry a read-only database for minutes before it gives up.
 * :func:`get_or_create_experiment` never calls ``mlflow.set_experiment``: concurrent creations race
   (mlflow #979, #10334), so the creation is tried once and a lost race falls back to the lookup. In a
   multirun, :class:`MLflowSweepCallback` creates the experiment and the parent run in the launching
@@ -20,6 +21,7 @@ import atexit
 import contextlib
 import json
 import os
+import tempfile
 import time
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -47,10 +49,12 @@ def tracking_uri(tracking) -> str:
 
 
 def _sqlite_path(uri: str) -> Path | None:
+    """The database file of a SQLite URI (SQLAlchemy: ``sqlite:///rel.db`` relative, ``sqlite:////abs.db``)."""
     if not uri.startswith("sqlite:"):
         return None
     path = unquote(urlparse(uri).path)
-    return Path(path) if path and path != "/:memory:" else None
+    path = path[1:] if path.startswith("/") else path
+    return Path(path) if path and path != ":memory:" else None
 
 
 def artifact_location(tracking) -> str | None:
@@ -78,18 +82,37 @@ def _http_limits(timeout_s: float):
                 os.environ[key] = value
 
 
+def _check_sqlite_writable(db: Path, uri: str) -> None:
+    """Raise TrackingUnavailableError at once if SQLite could not write ``db`` (its folder holds the journal)."""
+    folder = db.parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".mlflow-write-test-"):
+            pass
+        if db.exists():
+            with open(db, "r+b"):
+                pass
+    except OSError as exc:
+        what = db if db.exists() and folder.is_dir() and os.access(folder, os.W_OK) else folder
+        raise TrackingUnavailableError(
+            f"the SQLite MLflow store {db} of tracking.uri={uri!r} is not writable ({what}: "
+            f"{exc.strerror or exc}); nothing was simulated or trained. Set tracking.uri=sqlite:///<a writable "
+            f"folder>/mlflow.db (or tracking.uri=http://... for a server), or make {folder} writable.") from exc
+
+
 def probe(tracking):
     """Connect to the store (creating a local SQLite file); return an ``MlflowClient``.
 
-    Raises TrackingUnavailableError naming the URI and the cause.
+    Raises TrackingUnavailableError naming the URI and the cause; for a SQLite store whose folder or file
+    cannot be written, at once (before MLflow's retries).
     """
     from mlflow.tracking import MlflowClient
 
     uri = tracking_uri(tracking)
     db = _sqlite_path(uri)
+    if db is not None:
+        _check_sqlite_writable(db, uri)
     try:
-        if db is not None:
-            db.parent.mkdir(parents=True, exist_ok=True)
         client = MlflowClient(tracking_uri=uri)
         with _http_limits(float(tracking.probe_timeout_s)):
             client.search_experiments(max_results=1)
