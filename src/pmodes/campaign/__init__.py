@@ -33,11 +33,18 @@ from pmodes.campaign.design import (
 )
 from pmodes.campaign.executors import EXECUTORS
 from pmodes.campaign.runner import CampaignError, build_dataset, estimate_campaign, run_cases
-from pmodes.campaign.store import FORMAT_VERSION, StoreError, read_dataset
+from pmodes.campaign.store import (
+    FORMAT_VERSION,
+    DatasetFileError,
+    ShardError,
+    StoreError,
+    read_dataset,
+    verify_dataset,
+)
 
 __all__ = [
     "Case", "CaseOptions", "CampaignConfigError", "CampaignError", "DIESEL_PARAMETERS", "ENGINES", "EXECUTORS",
-    "FORMAT_VERSION", "Grid",
+    "FORMAT_VERSION", "DatasetFileError", "Grid", "ShardError", "verify_dataset",
     "PARAMETERS", "PHYSICAL_BOUNDS", "Selection", "StoreError", "UnknownDatasetError", "build_dataset",
     "case_from_id", "case_id_of", "dataset_cases", "estimate_campaign", "list_datasets", "load_config",
     "parameter_names", "read_dataset", "run_cases", "select", "simulate_case", "unit_of",
