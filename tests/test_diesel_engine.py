@@ -41,7 +41,7 @@ def test_ignition_delay_follows_hardenberg_hase_over_temperature_and_pressure(rp
                                ENGINE.connecting_rod_m, ENGINE.compression_ratio)
     v_c = ENGINE.displacement_per_cylinder_m3 / (ENGINE.compression_ratio - 1.0)
     ratio = v_ivc / v_c
-    t_tdc = r["ivc_temperature_k"] * ratio ** 0.35  # TDC of a polytropic n = 1.35 compression (physics.md §6)
+    t_tdc = r["ivc_temperature_k"] * ratio ** 0.35  # TDC of a polytropic n = 1.35 compression (docs/physics.md §6)
     p_tdc = r["ivc_pressure_bar"] * ratio ** 1.35
     s_p = 2.0 * ENGINE.stroke_m * rpm / 60.0
     expected = np.array([hardenberg_hase_deg(t, p, s_p) for t, p in zip(t_tdc, p_tdc)])

@@ -1,4 +1,4 @@
-"""Physics checks of the closed SI cycle against physics.md §14 (bounds, trends, energy closure)."""
+"""Physics checks of the closed SI cycle against docs/physics.md §14 (bounds, trends, energy closure)."""
 
 import math
 
@@ -17,7 +17,7 @@ def test_motored_cycle_peak_pressure_is_polytropic_and_emits_nothing():
     v_ivc = cylinder_volume_m3(math.radians(g.ivc_deg_atdc), g.bore_m, g.stroke_m, g.connecting_rod_m, g.compression_ratio)
     v_c = g.displacement_per_cylinder_m3 / (g.compression_ratio - 1.0)
     p_ivc = r["ivc_pressure_bar"][0]
-    # polytropic estimate p_ivc (V_ivc/V_c)^n: n = 1.30 of physics.md for a fired charge, up to the 1.38 of
+    # polytropic estimate p_ivc (V_ivc/V_c)^n: n = 1.30 of docs/physics.md for a fired charge, up to the 1.38 of
     # air alone (gamma 1.40 -> 1.37 over the compression) with the little net wall heat of a motored cycle
     assert p_ivc * (v_ivc / v_c) ** 1.30 < r["peak_pressure_bar"][0] < p_ivc * (v_ivc / v_c) ** 1.38
     assert r["no_ppm"][0] == 0.0 and r["co_ppm"][0] == 0.0 and r["hc_ppm_c1"][0] == 0.0
@@ -55,7 +55,7 @@ def test_no_falls_with_spark_retard_from_mbt():
     retarded = sweep["no_ppm"][: i + 1]  # spark from 0 deg up to MBT
     assert np.all(np.diff(retarded) > 0)
     per_degree = (sweep["no_ppm"][i] - sweep["no_ppm"][i - 5]) / sweep["no_ppm"][i] / 5.0
-    assert 0.01 < per_degree < 0.08  # physics.md: ~3-6 %/deg near MBT
+    assert 0.01 < per_degree < 0.08  # docs/physics.md: ~3-6 %/deg near MBT
 
 
 def test_no_falls_with_humidity():
@@ -80,7 +80,7 @@ def test_torque_against_spark_is_concave_with_maximum_near_ca50_of_8_to_10_degre
     second_difference = np.diff(torque, 2)
     assert np.all(second_difference < 1e-9)
     loss_5 = 1.0 - torque[i - 5] / torque[i]
-    assert 0.002 < loss_5 < 0.04  # physics.md: ~1-2 % at 5 deg from MBT
+    assert 0.002 < loss_5 < 0.04  # docs/physics.md: ~1-2 % at 5 deg from MBT
 
 
 def test_co_rises_steeply_on_the_rich_side():
@@ -88,7 +88,7 @@ def test_co_rises_steeply_on_the_rich_side():
     co = run(50e3, phis, spark_advance_deg_btdc=18.0)["co_ppm"]
     assert np.all(np.diff(co) > 0)
     assert co[2] > 5.0 * co[1]
-    assert 500.0 < co[0] < 3000.0 and 2000.0 < co[1] < 10000.0  # physics.md: 0.05-0.3 %, 0.2-1.0 %
+    assert 500.0 < co[0] < 3000.0 and 2000.0 < co[1] < 10000.0  # docs/physics.md: 0.05-0.3 %, 0.2-1.0 %
     assert 15000.0 < co[2] < 35000.0 and 30000.0 < co[3] < 60000.0  # 1.5-3 %, 3-5 % (+ a margin)
 
 

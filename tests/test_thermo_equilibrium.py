@@ -84,7 +84,7 @@ def test_convergence_sweep_600_3500_K_0p1_300_bar_phi_0p3_2():
     assert failures == []
 
 
-# physics.md §8 reference values (Olikara-Borman K_p fits, C8H18 + dry air): (phi, T, p_atm, NO_ppm, CO_percent)
+# docs/physics.md §8 reference values (Olikara-Borman K_p fits, C8H18 + dry air): (phi, T, p_atm, NO_ppm, CO_percent)
 REFERENCE = [
     (0.9, 2500.0, 40.0, 6800.0, 0.46),
     (1.0, 2500.0, 40.0, 3200.0, 1.04),
@@ -98,7 +98,7 @@ REFERENCE = [
 
 @pytest.mark.parametrize("phi, T, p_atm, no_ppm, co_pct", REFERENCE)
 def test_reference_table_of_physics_md_section_8(phi, T, p_atm, no_ppm, co_pct):
-    # physics.md §14: "table in §8 reproduced within ±5 %" (the table uses older Olikara-Borman K_p fits)
+    # docs/physics.md §14: "table in §8 reproduced within ±5 %" (the table uses older Olikara-Borman K_p fits)
     x = equilibrium(T, p_atm * ATM, dict(zip(ELEMENTS, elements_of(phi))))
     if no_ppm is not None:
         assert x["NO"] * 1e6 == pytest.approx(no_ppm, rel=0.05)

@@ -1,4 +1,4 @@
-"""Draw the engine-core trends of physics.md §14 (NO vs phi, EGR, spark, humidity, compression ratio and intake
+"""Draw the engine-core trends of docs/physics.md §14 (NO vs phi, EGR, spark, humidity, compression ratio and intake
 temperature; torque vs spark; CO vs phi) for the default 2 L engine at 2000 rpm, 50 kPa, into one PNG."""
 
 from __future__ import annotations

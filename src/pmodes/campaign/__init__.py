@@ -1,4 +1,4 @@
-"""The pMODES campaign: 16 commutes x 5^6 swept-parameter levels = 250,000 drive-cycle cases (DESIGN §3.4).
+"""The pMODES campaign: 16 commutes x 5^6 swept-parameter levels = 250,000 drive-cycle cases (docs/design.md §3.4).
 
 Public API
     :func:`build_dataset` (simulate a dataset, resuming, and merge it into ``DIR/NAME.h5``),

@@ -8,7 +8,7 @@ Charge temperature
 Air (speed-density)
     Trapped dry air per cylinder and cycle m_a = eta_v (1 - x_v) p_in M_air / (R T_in) V_d (1 - x_r) /
     (1 - x_r,nom), with eta_v = :data:`VOLUMETRIC_EFFICIENCY` (``air_mass_for_inlet_pressure`` of the engine
-    core), water mole fraction x_v = RH p_sat(T_amb) / p_amb (:mod:`pmodes.thermo.humidity`, physics.md §2)
+    core), water mole fraction x_v = RH p_sat(T_amb) / p_amb (:mod:`pmodes.thermo.humidity`, docs/physics.md §2)
     and x_r the commanded dilution (swept internal EGR + the ECU's EGR): more dilution displaces fresh
     charge. The ECU computes the same formula (:func:`ecu_trapped_air_mass_kg`) with the measured manifold
     pressure and temperature (MAP and MAT sensors) and its own valve timing (it commands the internal EGR),

@@ -30,7 +30,7 @@ Boost sizing
     PR 1 and 2 (power is near-linear in p_in) and a linear solve.
 Spark (MBT-seeking)
     The base spark puts the 50 % burn point at :data:`MBT_CA50_DEG_ATDC` = 8 deg aTDC (the usual MBT
-    criterion, physics.md §14: maximum torque at CA50 6-12 deg aTDC), found by three secant steps on the
+    criterion, docs/physics.md §14: maximum torque at CA50 6-12 deg aTDC), found by three secant steps on the
     engine core's CA50 per grid point. Knock is not modelled (no knock-limited retard).
 Injection timing (diesel)
     The start-of-injection table (deg BTDC) puts the 50 % burn point at :data:`CI_CA50_DEG_ATDC`, found by

@@ -30,7 +30,7 @@ __all__ = [
     "ml_input_columns",
 ]
 
-#: The paper's 10 ML inputs (units in the names). Two are read as the engine sees them (DESIGN §3.3):
+#: The paper's 10 ML inputs (units in the names). Two are read as the engine sees them (docs/design.md §3.3):
 #: "valve timing (internal EGR)" is the total trapped residual fraction ``residual_fraction`` (the swept
 #: valve-timing EGR + the ECU's EGR + the clearance-volume gas; the swept level alone is the series column
 #: ``internal_egr_fraction``), and "intake air mass" is the trapped air per cylinder and cycle

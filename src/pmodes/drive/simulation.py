@@ -1,6 +1,6 @@
 """Drive-cycle simulation: a speed trace (or dyno trace) -> per-second operating points -> engine cycles.
 
-Pipeline of :func:`simulate` (DESIGN §3.2-3.3)
+Pipeline of :func:`simulate` (docs/design.md §3.2-3.3)
     1. Engine: the SI preset scaled to the vehicle's displacement and cylinder count, or the CI preset for a
        diesel row (:func:`pmodes.drive.vehicles.engine_and_maps`, :func:`pmodes.drive.calibration.engine_for`);
        turbocharged rows (``Vehicle.is_turbocharged``, inferred from the specific power when the row does not

@@ -2,7 +2,7 @@
 
 Method: element-potential Newton iteration of Gordon & McBride (NASA RP-1311, 1994, §2-3) for a fixed
 (T, p), written for the 12 ideal-gas species of :mod:`pmodes.thermo.species`. At equilibrium every species
-satisfies (physics.md §8 restated with Lagrange multipliers; one source of thermodynamic truth: the g°/RT are the
+satisfies (docs/physics.md §8 restated with Lagrange multipliers; one source of thermodynamic truth: the g°/RT are the
 NASA-7 data of the property table, so no separate K_p fits are used)::
 
     ln n_j = ln N - g°_j/RT - ln(p/p°) + sum_i a_ij pi_i,     sum_j a_ij n_j = b_i,     sum_j n_j = N
@@ -14,7 +14,7 @@ eqs. 3.1-3.2 (majors change by at most a factor e^2 per step; a trace species ma
 After an undamped step the chemical-potential condition holds exactly, so convergence is tested on the true
 residuals: every element balance and sum n_j = N within :data:`TOLERANCE` (relative).
 
-Cold start (physics.md §8, "ECP guess"): complete combustion when oxygen suffices, otherwise the water-gas
+Cold start (docs/physics.md §8, "ECP guess"): complete combustion when oxygen suffices, otherwise the water-gas
 shift CO + H2O = CO2 + H2 with K from the same NASA-7 Gibbs energies; N -> N2, Ar -> Ar; every other species
 at x = 1e-9. Warm start: the composition implied by the stored element potentials at the new (T, p).
 
@@ -26,7 +26,7 @@ State vector (float64, length :data:`STATE_SIZE` = 6), owned by the caller::
     state[0:5] = pi_C, pi_H, pi_O, pi_N, pi_Ar   (NaN for an absent element)
     state[5]   = ln(N / sum b)                    (NaN: no valid state -> cold start)
 
-Freeze temperature (physics.md §8; Bremo's T_freeze 1400-1900 K, 1600 K after Grill): the *solver* converges
+Freeze temperature (docs/physics.md §8; Bremo's T_freeze 1400-1900 K, 1600 K after Grill): the *solver* converges
 over 600-3500 K; the *engine* freezes the burned-gas composition below :data:`FREEZE_TEMPERATURE_K` = 1600 K by
 calling :func:`frozen_or_equilibrium`, which returns the equilibrium at max(T, 1600 K) and the same p.
 The public :func:`equilibrium` never freezes.
@@ -57,7 +57,7 @@ STATE_SIZE = 6
 FREEZE_TEMPERATURE_K = 1600.0
 """Below this temperature the engine uses the equilibrium composition at this temperature (frozen)."""
 T_MIN_K = 600.0
-"""Lowest temperature accepted by :func:`equilibrium` [K] (physics.md §8, ECP range)."""
+"""Lowest temperature accepted by :func:`equilibrium` [K] (docs/physics.md §8, ECP range)."""
 T_MAX_K = 3500.0
 """Highest temperature accepted by :func:`equilibrium` [K] (upper limit of the GRI-Mech 3.0 fits)."""
 P_MIN_PA = 1.0e3

@@ -4,7 +4,7 @@ A fuel is C_c H_h O_o N_n vapour. Its lower heating value (LHV) is evaluated fro
 at T_REF = 298.15 K with products CO2 + H2O (vapour) and N2 (Heywood 1988, §3.5)::
 
     LHV = [h°_fuel + a_s h°_O2 - c h°_CO2 - (h/2) h°_H2O - (n/2) h°_N2] / M_fuel,
-    a_s = c + h/4 - o/2   (mol O2 per mol fuel, physics.md §8)
+    a_s = c + h/4 - o/2   (mol O2 per mol fuel, docs/physics.md §8)
 
 Presets (data are the sources' own; nothing is tuned):
 

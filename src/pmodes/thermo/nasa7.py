@@ -1,6 +1,6 @@
 """NASA-7 polynomial kernels: species standard-state properties and ideal-gas mixture properties.
 
-Equations (physics.md §4; McBride, Gordon & Reno, NASA TM-4513, 1993), T in K::
+Equations (docs/physics.md §4; McBride, Gordon & Reno, NASA TM-4513, 1993), T in K::
 
     cp°/R  = a1 + a2 T + a3 T^2 + a4 T^3 + a5 T^4
     h°/RT  = a1 + a2 T/2 + a3 T^2/3 + a4 T^3/4 + a5 T^4/5 + a6/T

@@ -1,14 +1,14 @@
 """Species set, element matrix, constants and NASA-7 data of the pMODES product mixture.
 
 The product mixture is the Olikara & Borman (SAE 750468) set of 11 species plus argon
-(physics.md §8), in the fixed order :data:`SPECIES`. The fuel vapour is appended as row
+(docs/physics.md §8), in the fixed order :data:`SPECIES`. The fuel vapour is appended as row
 :data:`I_FUEL` of a *property table* built by :func:`species_table`.
 
 Property table layout (float64, shape ``(n_species, 17)``), one row per species::
 
     [T_low_K, T_mid_K, T_high_K, a1..a7 (T_low..T_mid), a1..a7 (T_mid..T_high)]
 
-with the NASA-7 polynomials (physics.md §4; McBride, Gordon & Reno, NASA TM-4513, 1993)::
+with the NASA-7 polynomials (docs/physics.md §4; McBride, Gordon & Reno, NASA TM-4513, 1993)::
 
     cp/R  = a1 + a2 T + a3 T^2 + a4 T^3 + a5 T^4
     h/RT  = a1 + a2 T/2 + a3 T^2/3 + a4 T^3/4 + a5 T^4/5 + a6/T
