@@ -91,4 +91,4 @@ def test_cycle_cli_reports_bad_input_with_exit_code_2():
     out = subprocess.run([sys.executable, "-m", "pmodes", "cycle", "--rpm", "-5"], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 2
-    assert "rpm[0] = -5.0" in out.stderr
+    assert "--rpm -5 is not allowed" in out.stderr

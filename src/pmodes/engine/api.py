@@ -6,6 +6,7 @@ Validation happens here, before any computation; the kernels in :mod:`pmodes.eng
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -32,6 +33,22 @@ PORT_WALL_TEMPERATURE_K = 450.0
 # Backflow during the 24 deg valve overlap of the default engine (a few % at part load; Heywood §6.4).
 DEFAULT_INTERNAL_EGR_FRACTION = 0.03
 RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (physics.md §12: 20-35 kPa)
+STEP_DEG_RANGE = (0.05, 5.0)  # crank-angle step of the integration [deg]
+#: Allowed values of each per-point input: (lowest, lowest itself allowed, highest or None, what is allowed).
+INPUT_LIMITS = {
+    "rpm": (0.0, False, 12000.0, "0 < rpm <= 12000"),
+    "air_mass_kg": (0.0, False, None, "a positive mass"),
+    "fuel_mass_kg": (0.0, True, None, "a mass >= 0 (0 = motoring)"),
+    "specific_humidity_kg_per_kg": (0.0, True, 0.1, "0 <= humidity <= 0.1 kg water per kg dry air"),
+    "internal_egr_fraction": (0.0, True, 0.5, "0 <= fraction <= 0.5"),
+    "inlet_pressure_pa": (5.0e3, True, 5.0e5, "5 kPa-500 kPa"),
+    "inlet_temperature_k": (200.0, True, 450.0, "200-450 K"),
+    "spark_advance_deg_btdc": (-30.0, True, 70.0, "-30 to 70 deg BTDC"),
+    "compression_ratio": (1.0, False, 25.0, "1 < compression ratio <= 25"),
+    "wall_temperature_k": (250.0, True, 700.0, "250-700 K"),
+    "residual_temperature_k": (250.0, True, 1800.0, "250-1800 K"),
+    "ambient_pressure_pa": (3.0e4, True, 1.2e5, "30-120 kPa"),
+}
 
 # ---- compression ignition (engines with ``combustion == "ci"``; docs/diesel.md) ------------------------
 # Equivalence ratios a CI point may have: idle runs at phi ~ 0.1-0.2, the smoke limit is near 0.8.
@@ -67,6 +84,31 @@ class SimulationError(RuntimeError):
     """An operating point could not be simulated (the kernel reported a non-converged state)."""
 
 
+# ---- validation helpers: one refusal message, ``<name> = <value> is not allowed: <what is allowed>`` ----------
+def not_allowed(name: str, value, allowed: str) -> ValueError:
+    """The refusal of one value; a command-line flag (``--name``) is shown as typed: ``--name value``."""
+    shown = f"{name} {value:g}" if name.startswith("--") and isinstance(value, numbers.Real) else f"{name} = {value!r}"
+    return ValueError(f"{shown} is not allowed: {allowed}")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
+
+
+def check_number(name: str, value, low: float, high: float, allowed: str) -> float:
+    """``value`` if it is a finite number within [low, high], else :func:`not_allowed`."""
+    if not (_is_number(value) and low <= value <= high):
+        raise not_allowed(name, value, allowed)
+    return value
+
+
+def check_integer(name: str, value, low: int = 1, high: int | None = None) -> int:
+    """``value`` as an int if it is a whole number within [low, high] (never truncated), else :func:`not_allowed`."""
+    if not (_is_number(value) and value == int(value) and low <= value and (high is None or value <= high)):
+        raise not_allowed(name, value, f"an integer >= {low}" if high is None else f"an integer {low}-{high}")
+    return int(value)
+
+
 def dry_air_molar_mass_kg_per_mol() -> float:
     return float(np.dot(DRY_AIR_MOLE_FRACTIONS, MOLAR_MASS_KG_PER_MOL))
 
@@ -87,12 +129,11 @@ def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_
     """
     if cetane_number is None:
         cetane_number = CETANE_NUMBERS.get(fuel.name, DEFAULT_CETANE_NUMBER)
-    elif not (isinstance(cetane_number, (int, float)) and 5.0 <= cetane_number <= 120.0):
-        raise ValueError(f"cetane_number = {cetane_number!r} is not allowed: a number within 5-120")
-    if not (0.05 <= step_deg <= 5.0):
-        raise ValueError(f"step_deg must be within 0.05-5 deg, got {step_deg!r}")
-    if not (1 <= int(n_slices) <= 64):
-        raise ValueError(f"n_slices must be within 1-64, got {n_slices!r}")
+    else:
+        check_number("cetane_number", cetane_number, 5.0, 120.0, "a number within 5-120")
+    check_number("step_deg", step_deg, *STEP_DEG_RANGE, "0.05-5 deg")
+    n_slices = check_integer("n_slices", n_slices, 1, 64)
+    chemistry_substeps = check_integer("chemistry_substeps", chemistry_substeps, 1)
     phi_m, b_m, b_phi = FLAME_SPEED_CONSTANTS.get(fuel.name, DEFAULT_FLAME_SPEED)
     rated_flow = rated_exhaust_flow_kg_per_s(engine, fuel)
     k_bp = RATED_BACK_PRESSURE_PA * STANDARD_PRESSURE_PA / (rated_flow**2 * 1150.0)
@@ -138,8 +179,8 @@ def engine_parameters(engine: EngineGeometry = SI_2L_4CYL_PFI, fuel: Fuel = ISO_
         "port_ntu_rated": PORT_NTU_RATED,
         "port_wall_temperature_k": PORT_WALL_TEMPERATURE_K,
         "step_deg": float(step_deg),
-        "n_slices": float(int(n_slices)),
-        "chemistry_substeps": float(int(chemistry_substeps)),
+        "n_slices": float(n_slices),
+        "chemistry_substeps": float(chemistry_substeps),
         "friction_factor": engine.friction_factor,
     }
     return np.array([values[name] for name in cycle.PARAM_FIELDS], dtype=np.float64)
@@ -154,10 +195,41 @@ def fuel_table(fuel: Fuel) -> np.ndarray:
 def air_mass_for_inlet_pressure(engine: EngineGeometry, inlet_pressure_pa, inlet_temperature_k=298.15,
                                 volumetric_efficiency=0.9):
     """Trapped dry-air mass per cylinder per cycle [kg]: eta_v rho_in V_d (physics.md §2)."""
+    _validate_input("inlet_pressure_pa", inlet_pressure_pa)
+    _validate_input("inlet_temperature_k", inlet_temperature_k)
+    check_number("volumetric_efficiency", volumetric_efficiency, 0.05, 1.2, "0.05-1.2")
     rho = np.asarray(inlet_pressure_pa, dtype=float) * dry_air_molar_mass_kg_per_mol() / (
         R_J_PER_MOL_K * np.asarray(inlet_temperature_k, dtype=float)
     )
     return volumetric_efficiency * rho * engine.displacement_per_cylinder_m3
+
+
+def max_air_mass_kg(engine: EngineGeometry) -> float:
+    """The most air a cylinder may trap [kg]: it filled with air at the highest inlet pressure and the lowest
+    inlet temperature allowed (:data:`INPUT_LIMITS`: 500 kPa, about 5 bar boost, and 200 K)."""
+    p_max, t_min = INPUT_LIMITS["inlet_pressure_pa"][2], INPUT_LIMITS["inlet_temperature_k"][0]
+    return p_max * dry_air_molar_mass_kg_per_mol() / (R_J_PER_MOL_K * t_min) * engine.displacement_per_cylinder_m3
+
+
+def max_air_mass_text(engine: EngineGeometry, unit: str = "kg", scale: float = 1.0) -> str:
+    """What :func:`max_air_mass_kg` allows, in words (``scale``: kg per ``unit``)."""
+    return (f"a positive mass <= {max_air_mass_kg(engine) / scale:.5g} {unit}, the air that fills the "
+            f"{engine.displacement_per_cylinder_m3 * 1e3:.3g} L cylinder at 500 kPa and 200 K")
+
+
+def check_input(name: str, value, input_name: str, scale: float = 1.0, unit: str = "") -> None:
+    """Refuse a scalar given in another unit (``value * scale`` is in :data:`INPUT_LIMITS`' unit) under ``name``,
+    e.g. a command-line flag, saying what is allowed in that unit."""
+    lower, inclusive, upper, _ = INPUT_LIMITS[input_name]
+    si = value * scale if _is_number(value) else math.nan
+    if math.isfinite(si) and (si >= lower if inclusive else si > lower) and (upper is None or si <= upper):
+        return
+    low = f"{lower / scale:g}"
+    if upper is None:
+        allowed = f"{'>=' if inclusive else '>'} {low} {unit}"
+    else:
+        allowed = f"{low} to {upper / scale:g} {unit}" if inclusive else f"> {low} and <= {upper / scale:g} {unit}"
+    raise not_allowed(name, value, allowed.strip())
 
 
 def _validate(name: str, values: np.ndarray, *, lower=None, lower_inclusive=True, upper=None, allowed: str):
@@ -171,8 +243,18 @@ def _validate(name: str, values: np.ndarray, *, lower=None, lower_inclusive=True
         raise ValueError(f"{name}[{index}] = {float(values[index])!r} is not allowed: {allowed}")
 
 
+def _validate_input(name: str, values) -> None:
+    """:func:`_validate` against the input's :data:`INPUT_LIMITS`."""
+    lower, inclusive, upper, allowed = INPUT_LIMITS[name]
+    _validate(name, np.atleast_1d(np.asarray(values, dtype=np.float64)), lower=lower, lower_inclusive=inclusive,
+              upper=upper, allowed=allowed)
+
+
 def build_inputs(n_points=None, **fields) -> np.ndarray:
     """Broadcast the named per-point inputs to an (n, N_INPUTS) array and validate every field."""
+    unknown = sorted(set(fields) - set(cycle.INPUT_FIELDS))
+    if unknown:
+        raise TypeError(f"unknown input field {unknown[0]!r}; the inputs are {', '.join(cycle.INPUT_FIELDS)}")
     arrays = {}
     for name in cycle.INPUT_FIELDS:
         if name not in fields:
@@ -188,24 +270,8 @@ def build_inputs(n_points=None, **fields) -> np.ndarray:
     stacked = np.empty((shape[0], cycle.N_INPUTS))
     for i, name in enumerate(cycle.INPUT_FIELDS):
         stacked[:, i] = np.broadcast_to(arrays[name], shape)
-    col = {name: stacked[:, i] for i, name in enumerate(cycle.INPUT_FIELDS)}
-    _validate("rpm", col["rpm"], lower=0.0, lower_inclusive=False, upper=12000.0, allowed="0 < rpm <= 12000")
-    _validate("air_mass_kg", col["air_mass_kg"], lower=0.0, lower_inclusive=False, allowed="a positive mass")
-    _validate("fuel_mass_kg", col["fuel_mass_kg"], lower=0.0, allowed="a mass >= 0 (0 = motoring)")
-    _validate("specific_humidity_kg_per_kg", col["specific_humidity_kg_per_kg"], lower=0.0, upper=0.1,
-              allowed="0 <= humidity <= 0.1 kg water per kg dry air")
-    _validate("internal_egr_fraction", col["internal_egr_fraction"], lower=0.0, upper=0.5,
-              allowed="0 <= fraction <= 0.5")
-    _validate("inlet_pressure_pa", col["inlet_pressure_pa"], lower=5.0e3, upper=5.0e5, allowed="5 kPa-500 kPa")
-    _validate("inlet_temperature_k", col["inlet_temperature_k"], lower=200.0, upper=450.0, allowed="200-450 K")
-    _validate("spark_advance_deg_btdc", col["spark_advance_deg_btdc"], lower=-30.0, upper=70.0,
-              allowed="-30 to 70 deg BTDC")
-    _validate("compression_ratio", col["compression_ratio"], lower=1.0, lower_inclusive=False, upper=25.0,
-              allowed="1 < compression ratio <= 25")
-    _validate("wall_temperature_k", col["wall_temperature_k"], lower=250.0, upper=700.0, allowed="250-700 K")
-    _validate("residual_temperature_k", col["residual_temperature_k"], lower=250.0, upper=1800.0,
-              allowed="250-1800 K")
-    _validate("ambient_pressure_pa", col["ambient_pressure_pa"], lower=3.0e4, upper=1.2e5, allowed="30-120 kPa")
+    for name in INPUT_LIMITS:
+        _validate_input(name, stacked[:, cycle.INP[name]])
     return stacked
 
 
@@ -222,8 +288,18 @@ def commanded_dilution(internal_egr_fraction, external_egr_fraction=0.0):
     return internal + external
 
 
+def phi_limits(engine: EngineGeometry) -> tuple[float, float]:
+    """The equivalence ratios a fired point of this engine may have (SI or CI)."""
+    return (CI_PHI_MIN, CI_PHI_MAX) if engine.combustion == "ci" else (PHI_MIN, PHI_MAX)
+
+
+def _validate_air_mass(inputs: np.ndarray, engine: EngineGeometry) -> None:
+    _validate("air_mass_kg", inputs[:, cycle.INP["air_mass_kg"]], lower=0.0, lower_inclusive=False,
+              upper=max_air_mass_kg(engine), allowed=max_air_mass_text(engine))
+
+
 def _validate_phi(inputs: np.ndarray, fuel: Fuel, engine: EngineGeometry = SI_2L_4CYL_PFI) -> None:
-    phi_min, phi_max = (CI_PHI_MIN, CI_PHI_MAX) if engine.combustion == "ci" else (PHI_MIN, PHI_MAX)
+    phi_min, phi_max = phi_limits(engine)
     fuel_mass = inputs[:, cycle.INP["fuel_mass_kg"]]
     phi = fuel_mass / inputs[:, cycle.INP["air_mass_kg"]] * fuel.stoichiometric_afr()
     bad = (fuel_mass > 0.0) & ((phi < phi_min) | (phi > phi_max))
@@ -338,6 +414,7 @@ def simulate(
         residual_temperature_k=residual_temperature_k,
         ambient_pressure_pa=ambient_pressure_pa,
     )
+    _validate_air_mass(inputs, engine)
     _validate_phi(inputs, fuel, engine)
     params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
                                chemistry_substeps=chemistry_substeps, cetane_number=cetane_number)
@@ -352,13 +429,17 @@ def run_kernel(inputs: np.ndarray, params: np.ndarray, table: np.ndarray, *, rai
     failed = status != cycle.STATUS_OK
     if failed.any() and raise_on_failure:
         index = int(np.flatnonzero(failed)[0])
-        state = ", ".join(f"{name}={inputs[index, i]:.6g}" for i, name in enumerate(cycle.INPUT_FIELDS))
-        reason = {1.0: "equilibrium did not converge", 2.0: "temperature inversion failed"}.get(
-            float(status[index]), "unknown kernel status")
-        raise SimulationError(f"operating point {index} failed ({reason}): {state}")
+        raise _simulation_error(index, status[index], inputs[index])
     result = {name: out[:, cycle.OUT[name]].copy() for name in OUTPUT_FIELDS}
     result["failed"] = failed
     return result
+
+
+def _simulation_error(index: int, status: float, point: np.ndarray) -> SimulationError:
+    state = ", ".join(f"{name}={point[i]:.6g}" for i, name in enumerate(cycle.INPUT_FIELDS))
+    reason = {1.0: "equilibrium did not converge", 2.0: "temperature inversion failed"}.get(
+        float(status), "unknown kernel status")
+    return SimulationError(f"operating point {index} failed ({reason}): {state}")
 
 
 def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
@@ -383,6 +464,7 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     inputs = build_inputs(**kwargs)
     if inputs.shape[0] != 1:
         raise ValueError("simulate_trace takes one operating point")
+    _validate_air_mass(inputs, engine)
     _validate_phi(inputs, fuel, engine)
     params = engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices,
                                chemistry_substeps=chemistry_substeps, cetane_number=cetane_number)
@@ -393,7 +475,7 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     out = np.empty(cycle.N_OUTPUTS)
     cycle.simulate_point(inputs[0], params, fuel_table(fuel), out, trace)
     if out[cycle.OUT["status"]] != cycle.STATUS_OK:
-        raise SimulationError(f"operating point failed with kernel status {out[cycle.OUT['status']]}")
+        raise _simulation_error(0, out[cycle.OUT["status"]], inputs[0])
     outputs = {name: float(out[cycle.OUT[name]]) for name in OUTPUT_FIELDS}
     rows = np.isfinite(trace[:, 0])  # the grid is coarser outside combustion, so fewer rows are filled
     return outputs, {name: trace[rows, i] for i, name in enumerate(cycle.TRACE_FIELDS)}

@@ -7,6 +7,7 @@ opening positive. Volumes and areas use the analytic forms, never finite differe
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -15,6 +16,37 @@ from pmodes.jit import njit
 
 
 COMBUSTION_SYSTEMS = ("si", "ci")
+#: Cylinder counts and swept volume per cylinder [L] that :meth:`EngineGeometry.scaled` allows: one to
+#: sixteen cylinders of 0.05 L (a small motorcycle cylinder) to 2.5 L (a heavy-duty diesel's).
+MAX_CYLINDERS = 16
+LITRES_PER_CYLINDER = (0.05, 2.5)
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def cylinders_ok(n_cylinders) -> bool:
+    """Whether :meth:`EngineGeometry.scaled` allows this cylinder count (a whole number, never truncated)."""
+    return (_is_real(n_cylinders) and math.isfinite(n_cylinders) and n_cylinders == int(n_cylinders)
+            and 1 <= n_cylinders <= MAX_CYLINDERS)
+
+
+def cylinders_allowed() -> str:
+    return f"an integer 1-{MAX_CYLINDERS}"
+
+
+def displacement_ok(displacement_l, n_cylinders: int) -> bool:
+    """Whether :meth:`EngineGeometry.scaled` allows this displacement [L] for ``n_cylinders``."""
+    low, high = LITRES_PER_CYLINDER
+    return _is_real(displacement_l) and low <= round(displacement_l / n_cylinders, 12) <= high  # NaN fails
+
+
+def displacement_allowed(n_cylinders: int) -> str:
+    """The displacements [L] :meth:`EngineGeometry.scaled` allows for ``n_cylinders``, in words."""
+    low, high = LITRES_PER_CYLINDER
+    return (f"{low * n_cylinders:g}-{high * n_cylinders:g} L for {n_cylinders} cylinders "
+            f"({low:g}-{high:g} L per cylinder)")
 
 
 @dataclass(frozen=True)
@@ -92,11 +124,12 @@ class EngineGeometry:
         Bore-to-stroke and rod-to-stroke ratios, valve events and wall temperature are kept; each cylinder's
         swept volume is ``displacement_l / n_cylinders`` (geometric similarity).
         """
-        n_cyl = self.n_cylinders if n_cylinders is None else int(n_cylinders)
-        if not (math.isfinite(displacement_l) and displacement_l > 0.0):
-            raise ValueError(f"displacement_l must be a positive finite number, got {displacement_l!r}")
-        if n_cyl < 1:
-            raise ValueError(f"n_cylinders must be a positive integer, got {n_cylinders!r}")
+        n_cyl = self.n_cylinders if n_cylinders is None else n_cylinders
+        if not cylinders_ok(n_cyl):
+            raise ValueError(f"n_cylinders = {n_cylinders!r} is not allowed: {cylinders_allowed()}")
+        n_cyl = int(n_cyl)
+        if not displacement_ok(displacement_l, n_cyl):
+            raise ValueError(f"displacement_l = {displacement_l!r} is not allowed: {displacement_allowed(n_cyl)}")
         factor = ((displacement_l / n_cyl) / (self.displacement_l / self.n_cylinders)) ** (1.0 / 3.0)
         return replace(
             self,
