@@ -54,7 +54,8 @@ def run(args) -> int:
     from pmodes.campaign.runner import CampaignError, resolve_simulator
 
     try:
-        config = load_config(args.config, engine=args.engine)
+        _check_counts(args)
+        config = _config(args, load_config)
         if args.list:
             sizes = {name: len(select(name, config)) for name in list_datasets(config)}
             print(json.dumps(sizes) if args.json else "\n".join(f"{k:14s} {v:7d} cases" for k, v in sizes.items()))
@@ -64,7 +65,8 @@ def run(args) -> int:
         if args.estimate:
             if args.dataset is not None:
                 select(args.dataset, config)
-            result = estimate_campaign(cores=args.cores or args.workers, sample_cases=args.limit or 2,
+            result = estimate_campaign(cores=args.workers if args.cores is None else args.cores,
+                                       sample_cases=2 if args.limit is None else args.limit,
                                        simulate_fn=simulate_fn, config=config, options=options,
                                        dataset=args.dataset or "train-data-1")
             print(json.dumps(result, indent=1) if args.json else _estimate_text(result))
@@ -75,11 +77,32 @@ def run(args) -> int:
         path = build_dataset(args.dataset, args.out, executor=args.executor, workers=args.workers,
                              limit=args.limit, quiet=args.quiet, simulate_fn=simulate_fn, config=config,
                              options=options)
-    except (CampaignConfigError, StoreError, CampaignError, ValueError, OSError) as exc:
-        print(f"pmodes campaign: {exc}", file=sys.stderr)
+    except (CampaignConfigError, StoreError, CampaignError, ValueError, KeyError, OSError) as exc:
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"pmodes campaign: {message}", file=sys.stderr)
         return 2
     print(path)
     return 0
+
+
+def _check_counts(args) -> None:
+    """The count options are whole numbers: --workers, --limit, --cores >= 1, --duration-s >= 2."""
+    from pmodes.engine.api import check_integer
+
+    for flag, value, low in (("--workers", args.workers, 1), ("--limit", args.limit, 1), ("--cores", args.cores, 1),
+                             ("--duration-s", args.duration_s, 2)):
+        if value is not None:
+            check_integer(flag, value, low)
+
+
+def _config(args, load_config) -> dict:
+    """The campaign configuration; a --config file that is not TOML text is refused naming it."""
+    import tomllib
+
+    try:
+        return load_config(args.config, engine=args.engine)
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ValueError(f"--config {args.config}: not a readable TOML file ({exc})") from None
 
 
 def _estimate_text(r) -> str:

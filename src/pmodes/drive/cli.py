@@ -7,9 +7,10 @@ Examples::
         --series-out series.csv --plot run.png
     python -m pmodes drive --dyno-file dyno.csv
 
-Bad input (a trace with NaN, negative speed or non-monotone time; a vehicle row missing a required field;
-an unknown cycle or vehicle id) prints one ``pmodes drive: ...`` line naming file, field, row and value
-and exits with status 2.
+Bad input (a trace with NaN, negative speed, non-monotone time or a speed the vehicle cannot reach below its
+redline; a vehicle row missing a required field or repeating a vehicle id; an unreadable file; an unknown
+cycle or vehicle id; an option out of range) prints one ``pmodes drive: ...`` line naming the file, field, row
+and value, or the option and value (``--gear-ratio-scale 5.0 is not allowed: ...``), and exits with status 2.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import sys
 
 SUMMARY_KEYS = ("distance_km", "fuel_kg", "fuel_l_per_100km", "mpg", "co2_g_per_km", "no_g_per_km", "co_g_per_km",
@@ -109,9 +111,11 @@ def plot_series(result, path) -> None:
 
 
 def run(args) -> int:
+    from pmodes.engine import SimulationError
+
     try:
         return _run(args)
-    except (ValueError, KeyError, FileNotFoundError) as exc:
+    except (ValueError, KeyError, OSError, SimulationError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"pmodes drive: {message}", file=sys.stderr)
         return 2
@@ -123,14 +127,40 @@ SETTINGS_OPTIONS = ("spark_offset_deg", "injection_offset_deg", "gear_ratio_scal
                     "shift_mode", "road_grade_fraction", "wind_speed_mps")
 
 
-def _run(args) -> int:
+def _settings(args):
+    """DriveSettings from the options; a refusal names the option (``--gear-ratio-scale 5.0 is not allowed``)."""
     from pmodes import drive
-    from pmodes.vehicle import load_cycle, load_vehicles, read_cycle_csv, read_dyno_trace_csv, read_vehicles_csv
 
     given = {name: getattr(args, name) for name in SETTINGS_OPTIONS}
-    # unset options keep DriveSettings' own defaults (one definition of the nominal conditions)
-    settings = drive.DriveSettings(**{k: v for k, v in given.items() if v is not None},
+    try:
+        # unset options keep DriveSettings' own defaults (one definition of the nominal conditions)
+        return drive.DriveSettings(**{k: v for k, v in given.items() if v is not None},
                                    decel_fuel_cutoff=bool(args.decel_fuel_cutoff))
+    except ValueError as exc:
+        names = "|".join(SETTINGS_OPTIONS)
+        raise ValueError(re.sub(rf"(?:DriveSettings\.)?\b({names}) = ",
+                                lambda m: f"--{m.group(1).replace('_', '-')} ", str(exc))) from None
+
+
+def _check_timing_offsets(args, vehicles) -> None:
+    """The timing offset flag must be the vehicle's: spark (gasoline) or start of injection (diesel)."""
+    for vehicle in vehicles:
+        if vehicle.fuel == "diesel":
+            flag, value, use = "--spark-offset-deg", args.spark_offset_deg, "--injection-offset-deg"
+        else:
+            flag, value, use = "--injection-offset-deg", args.injection_offset_deg, "--spark-offset-deg"
+        if value:  # unset or 0 is fine
+            raise ValueError(f"{flag} {value:g} is not allowed for the {vehicle.fuel} vehicle {vehicle.vehicle_id!r}: "
+                             f"use {use}")
+
+
+def _run(args) -> int:
+    from pmodes import drive
+    from pmodes.engine.api import STEP_DEG_RANGE, check_number
+    from pmodes.vehicle import load_cycle, load_vehicles, read_cycle_csv, read_dyno_trace_csv, read_vehicles_csv
+
+    settings = _settings(args)
+    check_number("--step-deg", args.step_deg, *STEP_DEG_RANGE, f"{STEP_DEG_RANGE[0]:g}-{STEP_DEG_RANGE[1]:g} deg")
     if args.dyno_file:
         cycles = [read_dyno_trace_csv(args.dyno_file)]
     elif args.cycle_file:
@@ -140,6 +170,8 @@ def _run(args) -> int:
     if args.vehicle_file:
         pool = read_vehicles_csv(args.vehicle_file)
         source = args.vehicle_file
+        if not pool:
+            raise ValueError(f"{source}: no vehicle rows (expected a header and one row per vehicle)")
     else:
         pool = load_vehicles()
         source = "the bundled vehicles"
@@ -153,6 +185,7 @@ def _run(args) -> int:
         vehicles = pool
     else:
         vehicles = [drive.default_vehicle()]
+    _check_timing_offsets(args, vehicles)
     records = []
     first = None
     for vehicle in vehicles:

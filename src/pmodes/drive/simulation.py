@@ -63,7 +63,7 @@ from pmodes.drive.settings import DriveSettings
 from pmodes.drive.vehicles import default_vehicle, drive_vehicle, engine_and_maps, vehicle_fuel
 from pmodes.engine import EngineGeometry
 from pmodes.engine import simulate as engine_simulate
-from pmodes.engine.api import commanded_dilution
+from pmodes.engine.api import INPUT_LIMITS, commanded_dilution
 from pmodes.thermo.fuel import Fuel
 from pmodes.thermo.humidity import specific_humidity_kg_per_kg, water_mole_fraction
 from pmodes.vehicle import DriveCycle, DynoTrace, Vehicle, run_driveline
@@ -149,6 +149,8 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
         raise TypeError(f"settings must be a DriveSettings, got {type(settings).__name__}")
     if state_passes not in (1, 2):
         raise ValueError(f"state_passes = {state_passes!r} is not allowed: expected 1 or 2")
+    if isinstance(cycle, DriveCycle):
+        check_trace_speeds(cycle, vehicle, settings.gear_ratio_scale)
     fuel = vehicle_fuel(vehicle) if fuel is None else fuel
     engine, maps = engine_and_maps(vehicle, fuel)
     _check_timing_offsets(settings, engine, vehicle)
@@ -176,6 +178,22 @@ def _check_timing_offsets(settings: DriveSettings, engine: EngineGeometry, vehic
                          f"for the gasoline vehicle {vehicle.vehicle_id!r}: use spark_offset_deg")
 
 
+def check_trace_speeds(cycle: DriveCycle, vehicle: Vehicle, gear_ratio_scale: float = 1.0) -> None:
+    """Every speed of the trace must be reachable in top gear (CVT: its overdrive end, gear ratios x
+    ``gear_ratio_scale``) without the engine passing the vehicle's redline; refuse the first that is not,
+    naming the trace row (or time) and speed."""
+    rpm_per_mps = vehicle.engine_rpm_per_mps(vehicle.overall_top_ratio) * gear_ratio_scale
+    rpm = np.asarray(cycle.speed_mps) * rpm_per_mps
+    too_fast = np.flatnonzero(rpm > vehicle.redline_rpm)
+    if too_fast.size:
+        k = int(too_fast[0])
+        where = f"t = {cycle.time_s[k]:g} s" if cycle.rows is None else f"row {int(cycle.rows[k])}"
+        scaled = "" if gear_ratio_scale == 1.0 else f" (gear ratios x {gear_ratio_scale:g})"
+        raise ValueError(f"{cycle.source or cycle.name}: {where}: speed_mps = {cycle.speed_mps[k]:g}: needs "
+                         f"{rpm[k]:.0f} rpm in top gear{scaled}, above the {vehicle.redline_rpm:g} rpm redline of "
+                         f"vehicle {vehicle.vehicle_id!r}")
+
+
 # ------------------------------------------------------------------------------------ operating points
 def _operating_points(cycle, vehicle, engine, maps, settings) -> OperatingPoints:
     if isinstance(cycle, DynoTrace):
@@ -193,10 +211,11 @@ def dyno_operating_points(cycle: DynoTrace, engine: EngineGeometry, maps: EcuMap
     n = len(cycle)  # every dyno sample is one operating point
     rpm = np.asarray(cycle.engine_speed_rpm[:n], dtype=float)
     fuel_flow = np.asarray(cycle.fuel_flow_g_per_s[:n], dtype=float)
-    if np.any(rpm <= 0.0):
-        k = int(np.flatnonzero(rpm <= 0.0)[0])
+    rpm_max = INPUT_LIMITS["rpm"][2]
+    if np.any((rpm <= 0.0) | (rpm > rpm_max)):
+        k = int(np.flatnonzero((rpm <= 0.0) | (rpm > rpm_max))[0])
         raise ValueError(f"{cycle.source or cycle.name}: field 'rpm', row {k + 1}: value {rpm[k]!r}: an "
-                         "engine-only run needs rpm > 0")
+                         f"engine-only run needs 0 < rpm <= {rpm_max:g}")
     cycles_per_s = rpm * engine.n_cylinders / 120.0
     if cycle.inlet_pressure_pa is not None:
         p_in = np.asarray(cycle.inlet_pressure_pa[:n], dtype=float)

@@ -11,10 +11,12 @@ README and in ``LICENSES.md`` next to it.
 
 User traces
 -----------
-``read_cycle_csv`` reads a ``time_s,speed_mps`` file. Every value is checked: a NaN or infinite value, a
-negative speed, or a time stamp that does not increase strictly raises ``ValueError`` naming the file, the
-field, the data row (1-based, the header not counted; the file line is row + 1) and the value. A trace that
-is not sampled at 1 Hz from an integer start is resampled (``resample=True``, the default):
+``read_cycle_csv`` reads a ``time_s,speed_mps`` file (UTF-8 text; another file is refused naming it). Every
+value is checked: a NaN or infinite value, a negative speed, or a time stamp that does not increase strictly
+raises ``ValueError`` naming the file, the field, the data row (1-based, the header not counted; the file line
+is row + 1) and the value. A trace at 1 Hz keeps its data rows (``DriveCycle.rows``) for later messages, such as
+a speed the vehicle cannot reach (:func:`pmodes.drive.simulation.check_trace_speeds`). A trace that is not
+sampled at 1 Hz from an integer start is resampled (``resample=True``, the default):
 
 1. time is shifted so the first sample is at t = 0 s;
 2. speed is linearly interpolated onto the integer seconds 0, 1, ..., floor(t_end) (a fractional tail after
@@ -93,12 +95,16 @@ class DriveCycle:
         Target vehicle speed [m/s] at each time stamp, finite and >= 0.
     source : str
         Where the trace came from (a path, ``"bundled"``, or a commute recipe).
+    rows : numpy.ndarray or None
+        The file's data row (1-based) of each sample, for messages; None when the trace was resampled or not
+        read from a file.
     """
 
     name: str
     time_s: np.ndarray
     speed_mps: np.ndarray
     source: str = ""
+    rows: np.ndarray | None = None
 
     def __post_init__(self):
         time_s = np.asarray(self.time_s, dtype=np.float64)
@@ -212,7 +218,7 @@ def load_standard_cycle(name: str) -> DriveCycle:
         raise KeyError(f"unknown standard drive cycle {name!r}; available: {', '.join(STANDARD_CYCLE_NAMES)}")
     with resources.as_file(_cycle_dir().joinpath(f"{key}.csv")) as path:
         cycle = read_cycle_csv(path, name=key, resample=False)
-    cycle = DriveCycle(key, cycle.time_s, cycle.speed_mps, source=f"bundled:drive_cycles/{key}.csv")
+    cycle = DriveCycle(key, cycle.time_s, cycle.speed_mps, source=f"bundled:drive_cycles/{key}.csv", rows=cycle.rows)
     _CACHE[key] = cycle
     return cycle
 
@@ -227,7 +233,14 @@ def _fail(path, field, row, value, reason):
 def _read_columns(path, required, optional=()):
     """Read a CSV with a header into float columns, validating finiteness; rows are 1-based data rows."""
     path = os.fspath(path)
-    with open(path, newline="") as handle:
+    try:
+        return _read_text_columns(path, required, optional)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{path}: not a readable CSV text file ({exc})") from None
+
+
+def _read_text_columns(path, required, optional):
+    with open(path, newline="", encoding="utf-8") as handle:
         reader = csv.reader(handle)
         try:
             header = [h.strip() for h in next(reader)]
@@ -321,9 +334,10 @@ def read_cycle_csv(path, name: str | None = None, resample: bool = True) -> Driv
             _fail(path, "time_s", int(rows[k]), float(time_s[k]), "trace is not sampled at 1 Hz from t = 0")
         time_s, res = _resample_1hz(time_s, {"speed_mps": speed_mps})
         speed_mps = res["speed_mps"]
+        rows = None  # the samples are no longer the file's rows
         if time_s.size < 2:
             raise ValueError(f"{path}: trace shorter than 1 s after resampling to 1 Hz")
-    return DriveCycle(name or Path(path).stem, time_s, speed_mps, source=str(path))
+    return DriveCycle(name or Path(path).stem, time_s, speed_mps, source=str(path), rows=rows)
 
 
 def read_dyno_trace_csv(path, name: str | None = None, resample: bool = True) -> DynoTrace:

@@ -12,7 +12,10 @@ Required fields
 ``vehicle_id``, ``fuel`` (gasoline/diesel), ``test_mass_kg`` (> 0), ``engine_max_power_kw`` (> 0), and a
 road load: either all three ``epa_target_coef_{a_n,b_n_per_mps,c_n_per_mps2}`` or all three of
 ``drag_coef``, ``frontal_area_m2``, ``wheel_rr_coef``. A missing or non-numeric required field raises
-``ValueError`` naming the file, field, row (1-based data row) and value.
+``ValueError`` naming the file, field, row (1-based data row) and value; so does a count
+(``transmission_gears``, ``engine_cylinders``, ``num_wheels``) that is not an integer >= 1, and a
+``vehicle_id`` that an earlier row already has (naming both rows). EPA writes 0 for an unknown ratio:
+``axle_ratio`` or ``n_v_ratio_rpm_per_mph`` = 0 is missing, derived as a blank is (below).
 
 Derivation rules (row counts are for the bundled 311 + 6 rows)
 --------------------------------------------------------------
@@ -40,8 +43,8 @@ Top-gear ratio
     The overall top-gear ratio (gearbox x final drive) follows from N/V, the engine rpm per mph in top
     gear: i_top,overall = (N/V) / (wheel rpm per mph), wheel rpm per mph = 0.44704 * 60 / (2 pi r).
     N/V outside 12-70 rpm/mph is treated as a data error (1 row: 4.2 rpm/mph) and, like a missing N/V
-    (1 row), replaced by 26 rpm/mph, the median of the bundled rows. The final drive is ``axle_ratio``
-    (316 rows) or 3.5 (about the median, 1 row).
+    (blank or 0; 1 row), replaced by 26 rpm/mph, the median of the bundled rows. The final drive is
+    ``axle_ratio`` (316 rows) or, when blank or 0, 3.5 (about the median, 1 row).
 Gear ratios (stepped)
     A progressive geometric set (Jante's design, e.g. Naunheimer et al., *Automotive Transmissions*,
     2011, §6.2): i_k = i_top * phi1^(n-k) * phi2^((n-k)(n-k-1)/2), k = 1..n, with progression factor
@@ -215,6 +218,11 @@ class Vehicle:
     transmission_type: str = ""  # as in the source file
     derived_fields: tuple[str, ...] = field(default=(), compare=False)
 
+    def __post_init__(self):
+        if self.transmission_kind != "cvt" and not self.gear_ratios:
+            raise ValueError(f"vehicle {self.vehicle_id!r}: gear_ratios = () is not allowed: a stepped gearbox "
+                             "needs at least one gear ratio")
+
     # ---------------------------------------------------------------------------------- derived views
     @property
     def effective_mass_kg(self) -> float:
@@ -294,6 +302,19 @@ class Vehicle:
                 fail(name, "must be > 0")
             return value
 
+        def count(name):
+            value = number(name)
+            if value is not None and not (value == int(value) and value >= 1):
+                fail(name, "must be an integer >= 1")
+            return value
+
+        def ratio(name):
+            # EPA writes 0 for an unknown ratio: 0 is missing, like a blank
+            value = number(name)
+            if value is not None and value < 0.0:
+                fail(name, "must be > 0 (0 or blank: unknown)")
+            return None if value == 0.0 else value
+
         vehicle_id = text("vehicle_id")
         if not vehicle_id:
             fail("vehicle_id", "required field is missing")
@@ -330,7 +351,7 @@ class Vehicle:
             radius_m = 0.38 if text("epa_vehicle_type").lower() == "truck" else 0.336
             derived.append("wheel_radius_m")
         inertia = number("wheel_inertia_kg_m2", positive=True)
-        n_wheels = number("num_wheels", positive=True)
+        n_wheels = count("num_wheels")
         if inertia is not None and n_wheels is not None:
             rot_mass_kg = n_wheels * inertia / radius_m**2
         else:
@@ -339,13 +360,15 @@ class Vehicle:
 
         # transmission
         ttype = text("transmission_type")
-        gears = number("transmission_gears", positive=True)
+        gears = count("transmission_gears")
         if not ttype:
             match = re.search(r"\((AM-S|AM|AV-S|AV|S|A|M)(\d+)\)", text("fegov_config"))
-            code, count = (match.group(1), int(match.group(2))) if match else ("A", 6)
+            code, n_config = (match.group(1), int(match.group(2))) if match else ("A", 6)
+            if n_config < 1:
+                fail("fegov_config", "the gear count in it must be an integer >= 1")
             ttype = {"AM-S": "Automated Manual", "AM": "Automated Manual", "AV-S": "Continuously Variable",
                      "AV": "Continuously Variable", "M": "Manual"}.get(code, "Automatic")
-            gears = float(count)
+            gears = float(n_config)
             derived += ["transmission_type", "transmission_gears"]
         low = ttype.lower()
         if "continuously variable" in low:
@@ -362,12 +385,12 @@ class Vehicle:
             gears = 6.0
             derived.append("transmission_gears")
 
-        n_v = number("n_v_ratio_rpm_per_mph", positive=True)
+        n_v = ratio("n_v_ratio_rpm_per_mph")
         lo, hi = N_V_PLAUSIBLE_RPM_PER_MPH
         if n_v is None or not lo <= n_v <= hi:
             n_v = N_V_DEFAULT_RPM_PER_MPH
             derived.append("n_v_ratio_rpm_per_mph")
-        final_drive = number("axle_ratio", positive=True)
+        final_drive = ratio("axle_ratio")
         if final_drive is None:
             final_drive = FINAL_DRIVE_DEFAULT
             derived.append("final_drive_ratio")
@@ -378,7 +401,7 @@ class Vehicle:
             cvt_min, cvt_max = top_gearbox_ratio, top_gearbox_ratio * CVT_RATIO_SPREAD
             derived.append("cvt_ratio_range")
         else:
-            n = int(round(gears))
+            n = int(gears)
             table = RATIO_SPREAD_MANUAL if kind == "manual" else RATIO_SPREAD_AUTOMATIC
             spread = table.get(n, table[min(table, key=lambda k: abs(k - n))])
             ratios = progressive_gear_ratios(n, top_gearbox_ratio, spread)
@@ -404,7 +427,7 @@ class Vehicle:
         if disp_l is None:
             disp_l = power_kw / SPECIFIC_POWER_DEFAULT_KW_PER_L[fuel]
             derived.append("engine_displacement_l")
-        cyl = number("engine_cylinders", positive=True)
+        cyl = count("engine_cylinders")
         if cyl is None:
             cyl = next((k for k in (4, 6, 8, 10, 12) if disp_l / k <= LITRES_PER_CYLINDER_MAX), 16)
             derived.append("engine_cylinders")
@@ -465,8 +488,26 @@ def read_vehicles_csv(path) -> list[Vehicle]:
         For the first invalid row, naming file, field, row and value.
     """
     path = os.fspath(path)
-    with open(path, newline="", encoding="utf-8") as handle:
-        return [Vehicle.from_row(row, file=path, row_index=i) for i, row in enumerate(csv.DictReader(handle), 1)]
+    try:
+        with open(path, newline="", encoding="utf-8") as handle:
+            rows = list(csv.DictReader(handle))
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"{path}: not a readable CSV text file ({exc})") from None
+    vehicles = [Vehicle.from_row(row, file=path, row_index=i) for i, row in enumerate(rows, 1)]
+    _refuse_duplicate_ids([(v, path, i) for i, v in enumerate(vehicles, 1)])
+    return vehicles
+
+
+def _refuse_duplicate_ids(entries) -> None:
+    """A ``vehicle_id`` names one vehicle: refuse a second row with it, naming both (entries: vehicle, file, row)."""
+    first = {}
+    for vehicle, file, row in entries:
+        if vehicle.vehicle_id in first:
+            file_0, row_0 = first[vehicle.vehicle_id]
+            where = f"row {row_0}" if file_0 == file else f"{file_0}, row {row_0}"
+            raise ValueError(f"{file}: field 'vehicle_id', row {row}: value {vehicle.vehicle_id!r}: the same id as "
+                             f"{where} (each vehicle_id must be unique)")
+        first[vehicle.vehicle_id] = (file, row)
 
 
 def load_vehicles(fuel: str | None = None) -> list[Vehicle]:
@@ -478,12 +519,13 @@ def load_vehicles(fuel: str | None = None) -> list[Vehicle]:
         Restrict to one file.
     """
     files = {"gasoline": "vehicles.csv", "diesel": "vehicles_diesel.csv"}
-    out = []
+    entries = []
     for key, name in files.items():
         if fuel in (None, key):
             with resources.as_file(resources.files("pmodes").joinpath("data", "vehicles", name)) as path:
-                out += read_vehicles_csv(path)
-    return out
+                entries += [(v, name, i) for i, v in enumerate(read_vehicles_csv(path), 1)]
+    _refuse_duplicate_ids(entries)
+    return [v for v, _, _ in entries]
 
 
 def load_vehicle(vehicle_id: str) -> Vehicle:
