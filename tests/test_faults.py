@@ -1,4 +1,5 @@
-"""Fault injection: what a failing disk, a killed process, a second campaign or a hand edit does to the store.
+"""Fault injection: what a failing disk, a killed process, a second campaign or a hand edit does to the store,
+and what a bad user input (vehicle row, engine option, speed trace, unreadable file) does to the command line.
 
 One test per fault. Each asserts either a clear error naming the file (and, for a dataset, how to rebuild
 it), or detection and recovery to data equal, byte for byte, to a clean build. Tiny datasets: 2 cases of
@@ -7,6 +8,7 @@ it), or detection and recovery to data equal, byte for byte, to a clean build. T
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -404,3 +406,217 @@ def test_a_read_only_sqlite_tracking_folder_fails_within_10_s(read_only_folder):
                                                                  f"tracking.uri={uri!r} is not writable")):
         probe(SimpleNamespace(uri=uri, probe_timeout_s=2, artifact_location=None))
     assert time.monotonic() - started < 10
+
+
+# ------------------------------------------------------------------------------------------ user input
+# One test per bad input a user gave (a vehicle row, an engine option, a trace, a file): each is refused with
+# one line that names the field or flag, the file and row where there is one, and the value. The CLIs run
+# in-process (pmodes.cli.main); warnings are errors, so a divide-by-zero on the way to the message fails too.
+VEHICLES_CSV = Path(__file__).resolve().parents[1] / "src" / "pmodes" / "data" / "vehicles" / "vehicles.csv"
+DEFAULT_VEHICLE_ID = "epa22_EN4T1M_c1_7a9e45"
+
+
+def _vehicle_rows() -> tuple[list[str], dict]:
+    import csv
+
+    with open(VEHICLES_CSV, newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        rows = list(reader)
+    return reader.fieldnames, {row["vehicle_id"]: row for row in rows}
+
+
+def _write_vehicles(path: Path, rows: list[dict]) -> Path:
+    import csv
+
+    fields, _ = _vehicle_rows()
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def _write_trace(path: Path, speeds) -> Path:
+    path.write_text("time_s,speed_mps\n" + "".join(f"{t},{v:g}\n" for t, v in enumerate(speeds)))
+    return path
+
+
+def _refusal_line(capsys, argv) -> str:
+    from pmodes.cli import main
+
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"pmodes {argv[0]}: "), err
+    return lines[0]
+
+
+@pytest.fixture
+def short_trace(tmp_path) -> Path:
+    return _write_trace(tmp_path / "trace.csv", [0.0, 1.0, 2.0, 2.0, 1.0, 0.0])
+
+
+@pytest.mark.filterwarnings("error")
+def test_a_vehicle_row_with_a_fractional_gear_count_is_refused(tmp_path, short_trace, capsys):
+    row = dict(_vehicle_rows()[1][DEFAULT_VEHICLE_ID], transmission_gears="0.2")
+    path = _write_vehicles(tmp_path / "cars.csv", [row])
+    line = _refusal_line(capsys, ["drive", "--cycle-file", str(short_trace), "--vehicle-file", str(path)])
+    assert f"{path}: field 'transmission_gears', row 1: value '0.2': must be an integer >= 1" in line
+
+
+@pytest.mark.parametrize("field, value", [("transmission_gears", "2.5"), ("engine_cylinders", "0"),
+                                          ("engine_cylinders", "3.5"), ("num_wheels", "-4")])
+def test_a_vehicle_count_that_is_not_an_integer_of_at_least_1_is_refused(tmp_path, field, value):
+    from pmodes.vehicle import read_vehicles_csv
+
+    row = dict(_vehicle_rows()[1][DEFAULT_VEHICLE_ID], **{field: value})
+    path = _write_vehicles(tmp_path / "cars.csv", [row])
+    with pytest.raises(ValueError, match=re.escape(f"field {field!r}, row 1: value {value!r}: must be an integer")):
+        read_vehicles_csv(path)
+
+
+@pytest.mark.filterwarnings("error")
+def test_a_duplicate_vehicle_id_is_refused_naming_both_rows(tmp_path, short_trace, capsys):
+    rows = _vehicle_rows()[1]
+    other = next(row for key, row in rows.items() if key != DEFAULT_VEHICLE_ID)
+    path = _write_vehicles(tmp_path / "cars.csv",
+                           [rows[DEFAULT_VEHICLE_ID], dict(other, vehicle_id=DEFAULT_VEHICLE_ID)])
+    line = _refusal_line(capsys, ["drive", "--cycle-file", str(short_trace), "--vehicle-file", str(path),
+                                  "--vehicle-id", DEFAULT_VEHICLE_ID])
+    assert (f"{path}: field 'vehicle_id', row 2: value {DEFAULT_VEHICLE_ID!r}: the same id as row 1 "
+            "(each vehicle_id must be unique)") in line
+
+
+def test_a_vehicle_file_without_rows_is_refused_not_run_as_nothing(tmp_path, short_trace, capsys):
+    path = _write_vehicles(tmp_path / "cars.csv", [])
+    line = _refusal_line(capsys, ["drive", "--cycle-file", str(short_trace), "--vehicle-file", str(path)])
+    assert f"{path}: no vehicle rows" in line
+
+
+@pytest.mark.parametrize("field, derived", [("axle_ratio", "final_drive_ratio"),
+                                            ("n_v_ratio_rpm_per_mph", "n_v_ratio_rpm_per_mph")])
+def test_epa_zero_for_an_unknown_ratio_is_derived_exactly_as_a_blank(tmp_path, field, derived):
+    from pmodes.vehicle import read_vehicles_csv
+
+    row = _vehicle_rows()[1][DEFAULT_VEHICLE_ID]
+    rows = [dict(row, **{field: "0"}), dict(row, vehicle_id="b", **{field: ""})]
+    zero, blank = read_vehicles_csv(_write_vehicles(tmp_path / "cars.csv", rows))
+    assert derived in zero.derived_fields and zero.derived_fields == blank.derived_fields
+    assert zero == dataclasses.replace(blank, vehicle_id=zero.vehicle_id, name=zero.name)
+    with pytest.raises(ValueError, match=re.escape(f"field {field!r}, row 1: value '-3': must be > 0")):
+        read_vehicles_csv(_write_vehicles(tmp_path / "neg.csv", [dict(row, **{field: "-3"})]))
+
+
+@pytest.mark.parametrize("argv, message", [
+    # an option that used to be ignored (``or`` fell back to the preset's 2.0 L)
+    (["--displacement-l", "0"],
+     "--displacement-l 0 is not allowed: 0.2-10 L for 4 cylinders (0.05-2.5 L per cylinder)"),
+    # options that used to end in a traceback
+    (["--cylinders", "0"], "--cylinders 0 is not allowed: an integer 1-16"),
+    (["--cylinders", "2.5"], "--cylinders 2.5 is not allowed: an integer 1-16"),
+    (["--displacement-l", "nan"], "--displacement-l nan is not allowed: 0.2-10 L for 4 cylinders"),
+    (["--displacement-l", "40", "--cylinders", "4"], "--displacement-l 40 is not allowed: 0.2-10 L for 4 cylinders"),
+    (["--air-mass-mg", "1e9"], "--air-mass-mg 1e+09 is not allowed: a positive mass <= 4350.7 mg, the air that fills "
+                               "the 0.5 L cylinder at 500 kPa and 200 K"),
+    # options that used to be blamed on air_mass_kg[0] (with a divide-by-zero warning)
+    (["--inlet-pressure-kpa", "0"], "--inlet-pressure-kpa 0 is not allowed: 5 to 500 kPa"),
+    (["--inlet-temperature-k", "0"], "--inlet-temperature-k 0 is not allowed: 200 to 450 K"),
+    # every other numeric option names itself too
+    (["--rpm", "-5"], "--rpm -5 is not allowed: > 0 and <= 12000 rpm"),
+    (["--phi", "3"], "--phi 3 is not allowed: 0.3-2 (SI engine), or 0 for motoring"),
+    (["--fuel-mass-mg", "-1"], "--fuel-mass-mg -1 is not allowed: a mass >= 0"),
+    (["--specific-humidity-g-per-kg", "200"], "--specific-humidity-g-per-kg 200 is not allowed: 0 to 100 g/kg"),
+    (["--internal-egr-fraction", "0.9"], "--internal-egr-fraction 0.9 is not allowed: 0 to 0.5"),
+    (["--residual-temperature-k", "inf"], "--residual-temperature-k inf is not allowed: 250 to 1800 K"),
+    (["--spark-advance-deg", "90"], "--spark-advance-deg 90 is not allowed: -30 to 70 deg BTDC"),
+    (["--compression-ratio", "1"], "--compression-ratio 1 is not allowed: > 1 and <= 25"),
+    (["--wall-temperature-k", "100"], "--wall-temperature-k 100 is not allowed: 250 to 700 K"),
+    (["--step-deg", "0"], "--step-deg 0 is not allowed: 0.05-5 deg"),
+    (["--injection-timing-deg", "5"], "--injection-timing-deg is not allowed for the spark-ignition engine"),
+    (["--engine", "ci-2.0L-4cyl-common-rail", "--injection-timing-deg", "60"],
+     "--injection-timing-deg 60 is not allowed: -20 to 40 deg BTDC"),
+    (["--engine", "v12"], "--engine 'v12' is unknown"),
+])
+@pytest.mark.filterwarnings("error")
+def test_a_bad_cycle_option_exits_2_with_one_line_naming_the_flag_and_value(capsys, argv, message):
+    assert message in _refusal_line(capsys, ["cycle", "--rpm", "2000", *argv])
+
+
+def test_simulate_refuses_a_non_integer_or_zero_resolution_naming_the_argument():
+    from pmodes.engine import simulate
+
+    with pytest.raises(ValueError, match=re.escape("chemistry_substeps = 0 is not allowed: an integer >= 1")):
+        simulate(2000.0, 2.6e-4, 1.7e-5, chemistry_substeps=0)
+    with pytest.raises(ValueError, match=re.escape("n_slices = 2.7 is not allowed: an integer 1-64")):
+        simulate(2000.0, 2.6e-4, 1.7e-5, n_slices=2.7)
+    with pytest.raises(ValueError, match=re.escape("step_deg = nan is not allowed: 0.05-5 deg")):
+        simulate(2000.0, 2.6e-4, 1.7e-5, step_deg=float("nan"))
+    with pytest.raises(ValueError, match=re.escape("air_mass_kg[1] = 1000.0 is not allowed: a positive mass")):
+        simulate(2000.0, np.array([2.6e-4, 1e3]), 0.0)
+
+
+@pytest.mark.filterwarnings("error")
+def test_a_trace_too_fast_for_the_vehicle_names_the_row_and_speed(tmp_path, capsys):
+    path = _write_trace(tmp_path / "cycle.csv", [min(float(t), 20.0) if t < 21 else 200.0 for t in range(41)])
+    line = _refusal_line(capsys, ["drive", "--cycle-file", str(path)])
+    assert re.search(re.escape(f"{path}: row 22: speed_mps = 200: needs ") + r"\d+ rpm in top gear, above the "
+                     + re.escape(f"6500 rpm redline of vehicle {DEFAULT_VEHICLE_ID!r}"), line), line
+
+
+@pytest.mark.filterwarnings("error")
+def test_a_binary_cycle_file_is_refused_naming_it(tmp_path, capsys):
+    path = tmp_path / "cycle.csv"
+    path.write_bytes(bytes(range(256)) * 4)
+    line = _refusal_line(capsys, ["drive", "--cycle-file", str(path)])
+    assert f"{path}: not a readable CSV text file ('utf-8' codec can't decode byte" in line
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--step-deg", "0"], "--step-deg 0 is not allowed: 0.05-5 deg"),
+    (["--gear-ratio-scale", "5"], "--gear-ratio-scale 5.0 is not allowed: expected a number in [0.5, 2.0]"),
+    (["--ambient-temperature-k", "nan"], "--ambient-temperature-k nan is not allowed"),
+    (["--relative-humidity", "1", "--ambient-temperature-k", "330"],
+     "--relative-humidity 1.0 is not allowed at --ambient-temperature-k 330.0"),
+    (["--shift-mode", "race"], "--shift-mode 'race' is not allowed: expected one of"),
+    (["--injection-offset-deg", "2"], f"--injection-offset-deg 2 is not allowed for the gasoline vehicle "
+                                      f"{DEFAULT_VEHICLE_ID!r}: use --spark-offset-deg"),
+    (["--vehicle-id", "no-such-car"], "the bundled vehicles: field 'vehicle_id': value 'no-such-car': no such vehicle"),
+])
+@pytest.mark.filterwarnings("error")
+def test_a_bad_drive_option_exits_2_with_one_line_naming_the_flag_and_value(short_trace, capsys, argv, message):
+    assert message in _refusal_line(capsys, ["drive", "--cycle-file", str(short_trace), *argv])
+
+
+@pytest.mark.parametrize("argv, named", [
+    (["drive", "--cycle", "no_such_cycle"], "unknown drive cycle 'no_such_cycle'"),
+    (["drive", "--cycle-file", "{tmp}"], "Is a directory: '{tmp}'"),
+    (["drive", "--dyno-file", "{tmp}"], "Is a directory: '{tmp}'"),
+    (["drive", "--cycle-file", "{tmp}/missing.csv"], "No such file or directory: '{tmp}/missing.csv'"),
+    (["campaign", "--config", "{tmp}/missing.toml", "--list"], "No such file or directory: '{tmp}/missing.toml'"),
+    (["campaign", "--estimate", "--cores", "0"], "--cores 0 is not allowed: an integer >= 1"),
+    (["campaign", "--estimate", "--limit", "0"], "--limit 0 is not allowed: an integer >= 1"),
+    (["campaign", "--dataset", "train-data-1", "--out", "{tmp}", "--workers", "0"],
+     "--workers 0 is not allowed: an integer >= 1"),
+])
+def test_an_unknown_name_unreadable_file_or_bad_count_exits_2_naming_it(tmp_path, capsys, argv, named):
+    line = _refusal_line(capsys, [a.format(tmp=tmp_path) for a in argv])
+    assert named.format(tmp=tmp_path) in line
+
+
+def test_a_config_file_that_is_not_toml_text_is_refused_naming_it(tmp_path, capsys):
+    for name, content in (("binary.toml", bytes(range(256))), ("broken.toml", b"[x\n")):
+        path = tmp_path / name
+        path.write_bytes(content)
+        assert f"--config {path}: not a readable TOML file (" in _refusal_line(capsys, ["campaign", "--config",
+                                                                                         str(path), "--list"])
+
+
+@pytest.mark.parametrize("argv", [["cycle", "--rpm", "2000", "--air-mass-mg", "1e9"],
+                                  ["cycle", "--rpm", "2000", "--inlet-temperature-k", "0"],
+                                  ["drive", "--cycle-file", str(Path(sys.executable).resolve())]])
+def test_a_refusal_from_the_command_line_is_one_line_without_a_traceback_or_warning(argv):
+    out = subprocess.run([sys.executable, "-W", "error", "-m", "pmodes", *argv], capture_output=True, text=True,
+                         env=_env(), timeout=300)
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1, out.stderr
+    assert "Traceback" not in out.stderr and "Warning" not in out.stderr
