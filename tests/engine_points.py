@@ -1,6 +1,10 @@
 """Shared helpers for the engine tests: operating points of the default 2 L engine by load and phi."""
 
+import contextlib
+import sys
+
 import numpy as np
+from numba.core.registry import CPUDispatcher
 
 from pmodes.engine import SI_2L_4CYL_PFI, air_mass_for_inlet_pressure, simulate
 from pmodes.thermo import ISO_OCTANE
@@ -22,8 +26,29 @@ def mbt(inlet_pressure_pa=50e3, phi=1.0, rpm=2000.0, spark=np.arange(0.0, 50.0, 
     return {k: v[i] for k, v in sweep.items()}, sweep, spark
 
 
+@contextlib.contextmanager
+def engine_kernels_as_python():
+    """Inside the block every compiled function of pmodes.engine (its stages and their helpers) is its plain
+    Python ``py_func`` wherever pmodes.engine refers to it; pmodes.thermo (equilibrium) stays compiled."""
+    swapped = []
+    for name, module in list(sys.modules.items()):
+        if not name.startswith("pmodes.engine.") or module is None:
+            continue
+        for attribute, value in vars(module).items():
+            if isinstance(value, CPUDispatcher) and value.py_func.__module__.startswith("pmodes.engine."):
+                swapped.append((module, attribute, value))
+    for module, attribute, value in swapped:
+        setattr(module, attribute, value.py_func)
+    try:
+        yield
+    finally:
+        for module, attribute, value in swapped:
+            setattr(module, attribute, value)
+
+
 def compiled_and_reference(inputs_row, engine, fuel, step_deg, n_slices):
-    """Outputs of the compiled kernel and of its plain-Python ``py_func`` for one operating point."""
+    """Outputs of the compiled kernel and of its plain-Python ``py_func`` (with every engine stage in plain
+    Python too, :func:`engine_kernels_as_python`) for one operating point."""
     from pmodes.engine import api, cycle
 
     params = api.engine_parameters(engine, fuel, step_deg=step_deg, n_slices=n_slices)
@@ -32,5 +57,7 @@ def compiled_and_reference(inputs_row, engine, fuel, step_deg, n_slices):
     reference = np.empty(cycle.N_OUTPUTS)
     no_trace = np.zeros((0, cycle.N_TRACE))
     cycle.simulate_point(inputs_row, params, table, compiled, no_trace)
-    cycle.simulate_point.py_func(inputs_row, params, table, reference, no_trace)
+    python_kernel = cycle.simulate_point.py_func
+    with engine_kernels_as_python():
+        python_kernel(inputs_row, params, table, reference, no_trace)
     return compiled, reference

@@ -151,7 +151,7 @@ def test_compiled_ci_kernel_matches_its_plain_python_reference():
                               ambient_pressure_pa=101325.0)
     compiled, reference = compiled_and_reference(inputs[0], ENGINE, N_DODECANE, step_deg=3.0, n_slices=2)
     np.testing.assert_allclose(compiled, reference, rtol=1e-9, atol=1e-9)
-    assert compiled[cycle.O_SOOT_G_PER_S] > 0.0
+    assert compiled[cycle.OUT["soot_g_per_s"]] > 0.0
 
 
 @pytest.mark.parametrize(

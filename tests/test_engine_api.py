@@ -22,10 +22,13 @@ def test_at_least_twenty_outputs_with_units_in_their_names():
 
 
 def test_kernel_column_constants_follow_the_output_order():
-    from pmodes.engine import cycle
+    from pmodes.engine import cycle, fields
 
+    assert cycle.OUTPUT_FIELDS is fields.OUTPUT_FIELDS
     for i, name in enumerate(cycle.OUTPUT_FIELDS):
-        assert getattr(cycle, "O_" + name.upper()) == i
+        assert getattr(fields, "O_" + name.upper()) == i
+        assert cycle.OUT[name] == i
+    assert OUTPUT_FIELDS == tuple(name for name in fields.OUTPUT_FIELDS if name != "status")
 
 
 def test_batch_of_any_size_gives_one_value_per_point():

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from pmodes.engine import cycle
+from pmodes.engine.fields import TR_THETA_DEG_ATDC
 from pmodes.engine.geometry import SI_2L_4CYL_PFI, EngineGeometry
 from pmodes.engine.mixture import check_common_midpoint
 from pmodes.thermo.fuel import ISO_OCTANE, Fuel
@@ -375,5 +376,5 @@ def simulate_trace(**kwargs) -> tuple[dict[str, float], dict[str, np.ndarray]]:
     if out[cycle.OUT["status"]] != cycle.STATUS_OK:
         raise SimulationError(f"operating point failed with kernel status {out[cycle.OUT['status']]}")
     outputs = {name: float(out[cycle.OUT[name]]) for name in OUTPUT_FIELDS}
-    rows = np.isfinite(trace[:, 0])  # the grid is coarser outside combustion, so fewer rows are filled
+    rows = np.isfinite(trace[:, TR_THETA_DEG_ATDC])  # the grid is coarser outside combustion, so fewer rows are filled
     return outputs, {name: trace[rows, i] for i, name in enumerate(cycle.TRACE_FIELDS)}

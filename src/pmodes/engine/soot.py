@@ -10,6 +10,10 @@
   rho_s = 2.0 g/cm^3 and diameter D_s = 25 nm, dm_so/dt = (6/(rho_s D_s)) m_s w.
 - The step solves dm_s/dt = F - k_ox m_s exactly for the step's F and k_ox (the exponential relaxation to
   F/k_ox), so it is stable and accurate at any crank-angle step, however fast the oxidation.
+- In the cylinder (:func:`cylinder_soot_step`): m_fg is the fuel injected (linear in crank angle over the
+  injection duration) but not yet burned, and both rates act at the temperature of the diffusion-flame gas
+  (the mean of the born burned-gas elements; the burned zone before the first is born) with the O2 of the
+  lean burned zone.
 """
 
 from __future__ import annotations
@@ -61,3 +65,26 @@ def soot_step(soot_kg, formation_kg_per_s, oxidation_per_s, dt_s):
         return soot_kg + dt_s * formation_kg_per_s
     decay = math.exp(-kdt)
     return soot_kg * decay + formation_kg_per_s / oxidation_per_s * (1.0 - decay)
+
+
+@njit
+def cylinder_soot_step(soot_kg, born, t_elements_k, t_b_k, injected_fraction, x_b, m_fuel_kg, p_pa, x_o2,
+                       formation_coefficient, dt_s):
+    """CI soot mass after one crank-angle step ending at pressure ``p_pa`` [kg].
+
+    ``born`` and ``t_elements_k``: the burned-gas elements and their temperatures; ``x_o2``: the O2 mole
+    fraction of the burned zone.
+    """
+    t_soot = t_b_k
+    n_hot = 0
+    t_hot = 0.0
+    for k in range(born.shape[0]):
+        if born[k]:
+            t_hot += t_elements_k[k]
+            n_hot += 1
+    if n_hot > 0:
+        t_soot = t_hot / n_hot
+    vapour = max(injected_fraction - x_b, 0.0) * m_fuel_kg
+    formation = hiroyasu_formation_kg_per_s(vapour, p_pa * 1e-5, t_soot, formation_coefficient)
+    oxidation = soot_oxidation_rate_per_s(t_soot, x_o2 * p_pa / 101325.0)
+    return soot_step(soot_kg, formation, oxidation, dt_s)

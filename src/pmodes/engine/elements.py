@@ -1,0 +1,311 @@
+"""Burned-gas elements and their NO and CO kinetics (Lavoie-Heywood-Keck; Heywood §11.2.3; physics.md §5a, §9-10).
+
+- Birth: the charge is split into ``n_slices`` equal-mass elements; element k is born when x_b crosses its
+  mid-point (k + 1/2)/n_slices, at the constant-pressure adiabatic flame temperature of the unburned gas
+  (:mod:`pmodes.engine.flame`). SI: at the crossing inside the step (log-linear p and T_u), then compressed
+  with the burned gas to the step end, with the share of the step since its birth weighting it; CI: from the
+  step's start state, with its birth angle interpolated linearly in theta.
+- Shape: each element is compressed/expanded isentropically (c_p of the burned-zone composition at the
+  element's temperature). SI: all are rescaled by one common factor to the energy-consistent burned-zone
+  temperature, so early-burned gas stays hotter. CI: the diffusion-flame gas mixes into the lean mean burned
+  zone, T_k = T_b + (T_k,isentropic - T_b) w, w = exp(-(theta - theta_born)/flame_mixing_deg), which also
+  dilutes its NO and CO (the element mass grows from its flame share f0 to 1/n_slices of the charge).
+- Kinetics: equilibrium O, O2, N2, OH, H, NO, CO at the element temperature (warm-started Newton tracking),
+  extended Zeldovich NO and rate-controlled CO (:mod:`pmodes.engine.emissions`); NO freezes below
+  KINETICS_FREEZE_K and CO below CO_FREEZE_K, for the share of a step spent above them.
+- SI: the burned zone's composition is the mole-weighted mean of its elements.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+
+from pmodes.engine.composition import reactant_enthalpy_over_r
+from pmodes.engine.emissions import co_relaxation_rate_per_s, co_step, zeldovich_rates, zeldovich_step
+from pmodes.engine.fields import (
+    PAR_CHEMISTRY_SUBSTEPS,
+    PAR_FLAME_MIXING_DEG,
+    PAR_N_SLICES,
+    STATUS_EQUILIBRIUM_FAILED,
+    STATUS_OK,
+)
+from pmodes.engine.flame import flame_temperature
+from pmodes.engine.mixture import COL_T_MID, N_PRODUCTS, poly_cp_over_r
+from pmodes.engine.zones import MIN_BURNED_FRACTION_FOR_RECOVERY, set_burned_moles
+from pmodes.jit import njit
+from pmodes.thermo.equilibrium import equilibrium_track_tol, predict_state
+from pmodes.thermo.species import I_CO, I_N, I_NO, I_O2, I_OH, MOLAR_MASS_KG_PER_MOL, R_J_PER_MOL_K
+
+DEG = math.pi / 180.0
+# CO kinetics stop below CO_FREEZE_K: engine-out CO freezes at 1700-1800 K (physics.md §10; the radicals stay
+# super-equilibrium below, which the equilibrium-radical rate model cannot represent).
+CO_FREEZE_K = 1800.0
+# NO chemistry stops below this element temperature (its rates fall by > 1e4 below 2000 K). An element born
+# below it (a heavily diluted charge whose flame never reaches 1800 K) still reacts during its birth step,
+# so its NO is small but positive, as the surrogate's MAPE needs.
+KINETICS_FREEZE_K = 1800.0
+# Acceptance tolerance of the warm-started equilibrium tracking of an element (relative element-balance
+# residual after a Newton step): the elements set only their radicals for NO and CO.
+ELEMENT_TOLERANCE = 1e-4
+# An element born exactly at a step end still gets this (negligible) weight, so weighted means stay defined.
+MIN_STEP_SHARE = 1e-6
+
+Elements = namedtuple("Elements", (
+    "born",
+    "reacted",
+    # share of the current step an element has existed: < 1 in its birth step, 1 afterwards (kinetics
+    # then vary continuously with the crossing angle instead of jumping by a whole step's formation)
+    "step_share",
+    "shape_t",  # isentropic history of each element [K]
+    "t",  # element temperature [K]
+    "no",  # mol NO per kg of the element's final mass (local = that / dilution)
+    "co",  # mol CO per kg of the element's final mass
+    "x",  # equilibrium composition (n_slices, 12)
+    "state",  # warm equilibrium state (n_slices, 6)
+    "mw",  # molar mass [kg/mol]
+    "t_solved",  # (T, p) of each element's last equilibrium solve
+    "p_solved",
+    "theta_born",  # birth angle [deg ATDC]
+    "seed_x",  # the ignition flame's products, which warm-start the first element
+))
+
+# One crank-angle step as the elements see it: its end angle and length, the pressure and unburned
+# temperature at both ends, the end-of-step burned-zone temperature, x_b at both ends.
+ElementStep = namedtuple("ElementStep", (
+    "theta_end_deg", "dtheta_deg", "dt_s", "p_start_pa", "p_end_pa", "t_u_start_k", "t_u_end_k", "t_b_k",
+    "x_b_start", "x_b_end",
+))
+
+
+@njit
+def new_elements(n_slices):
+    """Unborn :data:`Elements` of one cycle."""
+    return Elements(
+        born=np.zeros(n_slices, dtype=np.bool_),
+        reacted=np.zeros(n_slices, dtype=np.bool_),
+        step_share=np.ones(n_slices),
+        shape_t=np.zeros(n_slices),
+        t=np.zeros(n_slices),
+        no=np.zeros(n_slices),
+        co=np.zeros(n_slices),
+        x=np.zeros((n_slices, N_PRODUCTS)),
+        state=np.full((n_slices, 6), np.nan),
+        mw=np.zeros(n_slices),
+        t_solved=np.zeros(n_slices),
+        p_solved=np.zeros(n_slices),
+        theta_born=np.zeros(n_slices),
+        seed_x=np.zeros(N_PRODUCTS),
+    )
+
+
+@njit
+def _share_above(t_start_k, t_end_k, t_freeze_k):
+    """Share of a step spent above ``t_freeze_k`` when T goes linearly from ``t_start_k`` to ``t_end_k``."""
+    if t_end_k >= t_freeze_k:
+        return 1.0
+    if t_start_k <= t_freeze_k:
+        return 0.0
+    return (t_start_k - t_freeze_k) / (t_start_k - t_end_k)
+
+
+@njit
+def _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_work, step, seed_t, seed_p):
+    """Give birth to element k in this step; return the kernel status.
+
+    ``seed_state``, ``seed_t`` and ``seed_p`` are the ignition flame's warm equilibrium state and its (T, p).
+    """
+    e = elements
+    x_b = step.x_b_end
+    x_b_start = step.x_b_start
+    p = step.p_start_pa
+    p_new = step.p_end_pa
+    t_u_step_start = step.t_u_start_k
+    t_mid = table[0, COL_T_MID]
+    e.born[k] = True
+    if x_b > x_b_start:
+        e.step_share[k] = min(1.0, max(MIN_STEP_SHARE, (x_b - (k + 0.5) / n_slices) / (x_b - x_b_start)))
+    # born where x_b crossed the element's mid-point inside the step (log-linear p and T_u), then compressed
+    # with the burned gas to the step end: the birth state does not jump from one step end to the next as the
+    # crossing moves (SI; the CI elements carry their own interpolated birth angle, theta_born)
+    before = 0.0 if burn.ci else 1.0 - e.step_share[k]
+    p_birth = p * math.exp(before * math.log(p_new / p))
+    t_u_birth = t_u_step_start * (step.t_u_end_k / t_u_step_start) ** before
+    # warm start from the previous element (or the ignition flame for the first one)
+    for q in range(6):
+        e.state[k, q] = e.state[k - 1, q] if k > 0 else seed_state[q]
+    t_warm = e.t_solved[k - 1] if k > 0 else seed_t
+    for j in range(N_PRODUCTS):
+        x_work[j] = e.x[k - 1, j] if k > 0 else e.seed_x[j]
+    if k > 0:
+        predict_state(table, e.state[k], t_warm, e.p_solved[k - 1], t_warm, p_birth, x_work)
+    else:
+        predict_state(table, e.state[k], t_warm, seed_p, t_warm, p_birth, x_work)
+    h_reactants = reactant_enthalpy_over_r(table, burn.reactants, t_u_birth) + burn.h_elem_extra
+    t_k0 = flame_temperature(table, h_reactants, burn.b_elem, p_birth, e.state[k], x_work, step.t_b_k, t_warm)
+    e.theta_born[k] = step.theta_end_deg
+    if burn.ci and x_b > x_b_start:
+        # born where x_b crossed the element's mid-point within this step (linear in theta)
+        crossing = ((k + 0.5) / n_slices - x_b_start) / (x_b - x_b_start)
+        e.theta_born[k] = step.theta_end_deg - step.dtheta_deg * (1.0 - min(max(crossing, 0.0), 1.0))
+    e.t_solved[k] = t_k0
+    e.p_solved[k] = p_birth
+    if not (t_k0 > 0.0):
+        return STATUS_EQUILIBRIUM_FAILED
+    cp_k = poly_cp_over_r(zone.c_low if t_k0 < t_mid else zone.c_high, t_k0) / n_b_total
+    e.shape_t[k] = t_k0 * math.exp(math.log(p_new / p_birth) / cp_k)
+    mw = 0.0
+    for j in range(N_PRODUCTS):
+        e.x[k, j] = x_work[j]
+        mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
+    e.mw[k] = mw
+    e.co[k] = x_work[I_CO] / mw * burn.f0_element
+    return STATUS_OK
+
+
+@njit
+def _shape_and_birth(table, burn, zone, n_b_total, elements, n_slices, seed_state, x_work, step, seed_t, seed_p):
+    """Move the born elements along their isentropes, give birth to those x_b reached.
+
+    Returns (status, sum of step share x isentropic T, sum of step shares, number born).
+    """
+    e = elements
+    t_mid = table[0, COL_T_MID]
+    log_pressure_ratio = math.log(step.p_end_pa / step.p_start_pa)
+    mean_shape = 0.0
+    weight_born = 0.0
+    n_born = 0
+    for k in range(n_slices):
+        if e.born[k]:
+            # isentropic element: c_p of the burned-zone composition at the element's temperature
+            tt = e.shape_t[k]
+            cp_k = poly_cp_over_r(zone.c_low if tt < t_mid else zone.c_high, tt) / n_b_total
+            e.shape_t[k] *= math.exp(log_pressure_ratio / cp_k)
+        elif step.x_b_end >= (k + 0.5) / n_slices:
+            status = _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_work, step, seed_t,
+                            seed_p)
+            if status != STATUS_OK:
+                return status, mean_shape, weight_born, n_born
+        if e.born[k]:
+            mean_shape += e.step_share[k] * e.shape_t[k]
+            weight_born += e.step_share[k]
+            n_born += 1
+    return STATUS_OK, mean_shape, weight_born, n_born
+
+
+@njit
+def si_element_temperature(elements, k, scale, step):
+    """SI: (T_k, dilution 1, reacting time: the share of the step since its birth) of element k."""
+    return elements.shape_t[k] * scale, 1.0, step.dt_s * elements.step_share[k]
+
+
+@njit
+def ci_element_temperature(params, burn, elements, k, step, omega_rad_s):
+    """CI: (T_k, dilution, reacting time) of element k mixing into the lean mean burned zone."""
+    # diffusion-flame gas mixes into the lean mean burned zone (e-folding mixing_deg); the element reacts for
+    # the part of the step since its birth, at the midpoint of that interval (its temperature falls fast by
+    # mixing, so an end-of-step value would be first order)
+    f0_element = burn.f0_element
+    t_b = step.t_b_k
+    age_deg = step.theta_end_deg - elements.theta_born[k]
+    reacting_deg = min(step.dtheta_deg, age_deg)
+    dt_chem = reacting_deg * DEG / omega_rad_s
+    w_mix = math.exp(-(age_deg - 0.5 * reacting_deg) / params[PAR_FLAME_MIXING_DEG])
+    t_k = t_b + (elements.shape_t[k] - t_b) * w_mix
+    dilution = f0_element + (1.0 - f0_element) * (1.0 - w_mix)  # the element's present mass over its final mass
+    return t_k, dilution, dt_chem
+
+
+@njit
+def _kinetics(table, burn, elements, k, n_sub, x_work, t_prev_k, t_k, dilution, dt_chem, p_new):
+    """NO and CO of element k over a step ending at (t_k, p_new); return the equilibrium iterations (< 0: failed)."""
+    e = elements
+    no_share = 1.0
+    co_share = 1.0 if t_k >= CO_FREEZE_K else 0.0
+    if e.reacted[k]:
+        # the step that cools the element through a freeze temperature reacts for the share of the step
+        # spent above it (linear in T), so freezing does not jump with the step grid
+        no_share = _share_above(t_prev_k, t_k, KINETICS_FREEZE_K)
+        co_share = _share_above(t_prev_k, t_k, CO_FREEZE_K)
+        if no_share <= 0.0:
+            return 0
+    e.reacted[k] = True
+    predict_state(table, e.state[k], e.t_solved[k], e.p_solved[k], t_k, p_new, e.x[k])
+    it = equilibrium_track_tol(table, t_k, p_new, burn.b_elem, e.state[k], x_work, 1, ELEMENT_TOLERANCE, False)
+    e.t_solved[k] = t_k
+    e.p_solved[k] = p_new
+    if it < 0:
+        return it
+    mw = 0.0
+    for j in range(N_PRODUCTS):
+        e.x[k, j] = x_work[j]
+        mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
+    e.mw[k] = mw
+    rho = p_new * mw / (R_J_PER_MOL_K * t_k)  # kg/m^3
+    r1, r23, no_eq = zeldovich_rates(t_k, p_new, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH])
+    no_conc = e.no[k] / dilution * rho * 1e-6  # mol/cm^3
+    no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_chem * no_share, n_sub)
+    e.no[k] = no_conc * dilution / (rho * 1e-6)
+    if co_share > 0.0:
+        rate = co_relaxation_rate_per_s(t_k, p_new, x_work[I_OH], x_work[I_O2])
+        e.co[k] = co_step(e.co[k] / dilution, x_work[I_CO] / mw, rate, dt_chem * co_share) * dilution
+    return it
+
+
+@njit
+def mean_burned_composition(table, charge, zone, elements, n_slices):
+    """SI: set the burned zone to the mole-weighted mean of its elements; return its total moles."""
+    total = 0.0
+    for j in range(N_PRODUCTS):
+        acc = 0.0
+        for k in range(n_slices):
+            if elements.born[k]:
+                acc += elements.step_share[k] * elements.x[k, j] / elements.mw[k]
+        zone.x[j] = acc
+        total += acc
+    for j in range(N_PRODUCTS):
+        zone.x[j] /= total
+    return set_burned_moles(table, charge.b_u, zone)
+
+
+@njit
+def advance_elements(table, params, charge, burn, zone, n_b_total, elements, seed_state, x_work, step, seed_t,
+                     seed_p, omega_rad_s, t_max_burned):
+    """Births, temperatures and kinetics of the elements over one step of the burning cycle.
+
+    Returns (status, peak element temperature so far, equilibrium iterations spent, burned-zone moles).
+    """
+    n_slices = int(params[PAR_N_SLICES])
+    n_sub = int(params[PAR_CHEMISTRY_SUBSTEPS])
+    status, mean_shape, weight_born, n_born = _shape_and_birth(table, burn, zone, n_b_total, elements, n_slices,
+                                                               seed_state, x_work, step, seed_t, seed_p)
+    if status != STATUS_OK:
+        return status, t_max_burned, 0, n_b_total
+    scale = 1.0
+    if n_born > 0 and weight_born > 0.0 and step.x_b_end > MIN_BURNED_FRACTION_FOR_RECOVERY:
+        scale = step.t_b_k / (mean_shape / weight_born)
+    iterations = 0
+    for k in range(n_slices):
+        if not elements.born[k]:
+            continue
+        t_prev_k = elements.t[k]
+        if burn.ci:
+            t_k, dilution, dt_chem = ci_element_temperature(params, burn, elements, k, step, omega_rad_s)
+        else:
+            t_k, dilution, dt_chem = si_element_temperature(elements, k, scale, step)
+        elements.t[k] = t_k
+        if t_k > t_max_burned:
+            t_max_burned = t_k
+        it = _kinetics(table, burn, elements, k, n_sub, x_work, t_prev_k, t_k, dilution, dt_chem, step.p_end_pa)
+        if it < 0:
+            return STATUS_EQUILIBRIUM_FAILED, t_max_burned, iterations, n_b_total
+        iterations += it
+    # the burned zone's composition (for its energy) is the mole-weighted mean of its elements (SI; the CI
+    # elements hold the diffusion-flame mixture, so the CI mean zone keeps the lean products)
+    if n_born > 0 and not burn.ci:
+        n_b_total = mean_burned_composition(table, charge, zone, elements, n_slices)
+    for k in range(n_slices):
+        elements.step_share[k] = 1.0
+    return STATUS_OK, t_max_burned, iterations, n_b_total

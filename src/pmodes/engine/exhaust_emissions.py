@@ -1,0 +1,97 @@
+"""Engine-out emissions at EVO: concentrations of the whole charge and mass flows of the fresh charge.
+
+- NO and CO: the sum over the burned-gas elements of their frozen kinetics (:mod:`pmodes.engine.elements`),
+  each element 1/n_slices of the charge mass.
+- HC: the crevice gas at peak pressure (:func:`pmodes.engine.emissions.crevice_unburned_fraction`), of which
+  HC_ESCAPE_FRACTION leaves the cylinder and HC_POST_OXIDATION_FRACTION of that is oxidised after the flame,
+  leaving HC_OXIDATION_CO_YIELD of its carbon as CO (Heywood §11.3-11.4; physics.md §11). CI: crevice gas is
+  air (the fuel is injected into the bowl), CI_CREVICE_FUEL_SHARE of it carries unburned fuel.
+- CO2 by carbon balance; soot (CI) from :func:`pmodes.engine.soot.cylinder_soot_step`.
+- Mass flows: only the fresh charge leaves (the residual stays), with the composition of the whole charge.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pmodes.engine.emissions import HC_ESCAPE_FRACTION, HC_OXIDATION_CO_YIELD, HC_POST_OXIDATION_FRACTION, crevice_unburned_fraction
+from pmodes.engine.fields import (
+    COMBUSTION_CI,
+    INP_RPM,
+    O_CO2_G_PER_S,
+    O_CO2_PERCENT,
+    O_CO_G_PER_S,
+    O_CO_PPM,
+    O_HC_G_PER_S,
+    O_HC_PPM_C1,
+    O_NO_G_PER_S,
+    O_NO_PPM,
+    O_SOOT_G_PER_KWH,
+    O_SOOT_G_PER_S,
+    PAR_COMBUSTION_MODE,
+    PAR_CREVICE_VOLUME_FRACTION,
+    PAR_FUEL_MOLAR_MASS_KG_PER_MOL,
+    PAR_N_CYLINDERS,
+    PAR_N_SLICES,
+)
+from pmodes.jit import njit
+from pmodes.thermo.species import I_CO2
+
+# CI: crevice gas is air (the fuel is injected into the bowl); this share of it carries unburned fuel.
+CI_CREVICE_FUEL_SHARE = 0.05
+
+
+@njit
+def unburned_hc_fraction(params, cylinder, charge, p_max_pa):
+    """Share of the fuel that leaves as unburned HC (crevice model; CI: the fuel-carrying share)."""
+    mw_u = (charge.m_total) / charge.n_u_total_with_fuel
+    hc_frac = crevice_unburned_fraction(p_max_pa, params[PAR_CREVICE_VOLUME_FRACTION] * cylinder.clearance_m3,
+                                        cylinder.wall_temperature_k, mw_u, charge.m_total)
+    hc_frac *= HC_ESCAPE_FRACTION * (1.0 - HC_POST_OXIDATION_FRACTION)
+    if params[PAR_COMBUSTION_MODE] == COMBUSTION_CI:
+        hc_frac *= CI_CREVICE_FUEL_SHARE
+    return hc_frac
+
+
+@njit
+def emission_outputs(out, inputs, params, cylinder, fresh, charge, elements, cycle, power_w):
+    """Write the NO, CO, HC, CO2 and soot outputs (ppm / % of the exhaust, g/s, g/kWh)."""
+    n_slices = int(params[PAR_N_SLICES])
+    firing = fresh.firing
+    n_f = fresh.n_f
+    fuel_atoms = fresh.fuel_atoms
+    m_total = charge.m_total
+    x_b_end = 1.0 if cycle.ignited else 0.0
+    n_exh = (1.0 - x_b_end) * charge.n_u_total_with_fuel + x_b_end * cycle.n_b_total
+    no_mol = 0.0
+    co_mol = 0.0
+    if cycle.ignited:
+        m_slice = m_total / n_slices
+        for k in range(n_slices):
+            no_mol += elements.no[k] * m_slice
+            co_mol += elements.co[k] * m_slice
+    hc_frac = 0.0
+    if firing:
+        hc_frac = unburned_hc_fraction(params, cylinder, charge, cycle.p_max)
+    hc_mol_c1 = hc_frac * n_f * fuel_atoms[0]  # unburned fuel carbon escaping, as C1
+    # crevice gas oxidised after the flame leaves part of its carbon as CO (Heywood §11.3-11.4)
+    if firing:
+        oxidised_frac = hc_frac / (1.0 - HC_POST_OXIDATION_FRACTION) * HC_POST_OXIDATION_FRACTION
+        co_mol += HC_OXIDATION_CO_YIELD * oxidised_frac * n_f * fuel_atoms[0]
+    c_total = charge.b_u[0]
+    co2_mol = max(c_total - co_mol - hc_mol_c1, 0.0) if firing else charge.n_u[I_CO2]
+    cycles_per_s = params[PAR_N_CYLINDERS] * inputs[INP_RPM] / 120.0
+    out[O_NO_PPM] = no_mol / n_exh * 1e6
+    out[O_CO_PPM] = co_mol / n_exh * 1e6
+    out[O_HC_PPM_C1] = hc_mol_c1 / n_exh * 1e6
+    out[O_CO2_PERCENT] = co2_mol / n_exh * 100.0
+    # mass flows: only the fresh charge leaves; the exhaust composition is that of the whole charge
+    exhaust_fraction = fresh.m_fresh / m_total
+    mw_fuel = params[PAR_FUEL_MOLAR_MASS_KG_PER_MOL]
+    out[O_NO_G_PER_S] = no_mol * exhaust_fraction * 30.006e-3 * cycles_per_s * 1e3
+    out[O_CO_G_PER_S] = co_mol * exhaust_fraction * 28.010e-3 * cycles_per_s * 1e3
+    out[O_HC_G_PER_S] = hc_mol_c1 * exhaust_fraction * (mw_fuel / fuel_atoms[0] if fuel_atoms[0] > 0 else 0.0) * cycles_per_s * 1e3
+    out[O_CO2_G_PER_S] = co2_mol * exhaust_fraction * 44.009e-3 * cycles_per_s * 1e3
+    soot_g_per_s = cycle.soot_kg * exhaust_fraction * cycles_per_s * 1e3
+    out[O_SOOT_G_PER_S] = soot_g_per_s
+    out[O_SOOT_G_PER_KWH] = soot_g_per_s * 3600.0 / (power_w * 1e-3) if (power_w > 0.0 and firing) else math.nan
