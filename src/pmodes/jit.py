@@ -1,7 +1,9 @@
 """The single place that sets numba's compilation policy for every pMODES kernel.
 
 Kernels are decorated with :func:`njit` (serial) or :func:`njit_parallel` (``prange`` over operating
-points). The plain-Python function stays reachable as ``kernel.py_func`` for reference tests.
+points); :func:`njit_inline` marks a small per-step stage that numba inlines into its caller at compile time
+(numba IR), so that calling it costs no argument passing. The plain-Python function stays reachable as
+``kernel.py_func`` for reference tests.
 
 On-disk caching. Compiling the engine kernels takes tens of seconds, so compiled code is cached
 (``cache=True``) in a directory keyed by a hash of all pmodes sources: numba's own cache key only looks at
@@ -50,6 +52,11 @@ if CACHE_DIR is not None:
 def njit(function):
     """Compile ``function`` with the project's serial JIT flags."""
     return numba.njit(**JIT_FLAGS)(function)
+
+
+def njit_inline(function):
+    """Compile ``function`` with the project's serial JIT flags, inlined into every caller (``inline="always"``)."""
+    return numba.njit(inline="always", **JIT_FLAGS)(function)
 
 
 def njit_parallel(function):

@@ -46,9 +46,11 @@ Structure
     :mod:`~pmodes.engine.elements` each step), :mod:`~pmodes.engine.exhaust` (energy books, blowdown, port),
     :mod:`~pmodes.engine.performance` (mep, friction, torque, power) and
     :mod:`~pmodes.engine.exhaust_emissions` (NO, CO, HC, CO2, soot). They pass the point's state as
-    namedtuples of arrays and floats (``Cylinder``, ``FreshCharge``, ``Charge``, ``Burn``, ``BurnedZone``,
-    ``Elements``, ``ClosedCycle``). The vectors' layouts and the column constants generated from them live in
-    :mod:`~pmodes.engine.fields` and are re-exported here.
+    namedtuples (``Cylinder``, ``FreshCharge``, ``Charge``, ``Burn``, ``BurnedZone``, ``Elements``,
+    ``ClosedCycle``). The per-step stages are inlined into the crank-angle loop and take the gas as values
+    (``CylinderGas``: 7-tuples and floats), since numba reference-counts every array argument of a call. The
+    vectors' layouts and the column constants generated from them live in :mod:`~pmodes.engine.fields` and
+    are re-exported here.
 
 Kernels take arrays and floats only; :mod:`pmodes.engine.api` turns presets and user input into them.
 """
@@ -132,11 +134,11 @@ def simulate_point(inputs, params, table, out, trace):
         return
     charge = trapped_charge(inputs, params, table, cylinder, fresh, x_res_gas)
     if params[PAR_COMBUSTION_MODE] == COMBUSTION_CI and fresh.firing:
-        burn = ci_burn(inputs, params, table, cylinder, fresh, charge)
+        burn, reactants, atoms = ci_burn(inputs, params, table, cylinder, fresh, charge)
     else:
-        burn = si_burn(inputs, params, charge)
+        burn, reactants, atoms = si_burn(inputs, params, charge)
     zone = new_burned_zone()
-    elements = new_elements(int(params[PAR_N_SLICES]))
+    elements = new_elements(int(params[PAR_N_SLICES]), reactants, atoms)
     cycle = integrate_closed_cycle(inputs, params, table, cylinder, fresh, charge, burn, zone, elements, eq_state,
                                    x_work, trace)
     if cycle.status != STATUS_OK:

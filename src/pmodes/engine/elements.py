@@ -14,6 +14,11 @@
   extended Zeldovich NO and rate-controlled CO (:mod:`pmodes.engine.emissions`); NO freezes below
   KINETICS_FREEZE_K and CO below CO_FREEZE_K, for the share of a step spent above them.
 - SI: the burned zone's composition is the mole-weighted mean of its elements.
+
+The per-step stage :func:`advance_elements` is inlined into the crank-angle loop and reads the element arrays
+in place; its per-element helpers take and return values only (an array argument costs numba two atomic
+reference-count operations per call, which at four elements and ~100 steps per cycle would cost more than the
+arithmetic around them). Only :func:`element_birth`, once per element and cycle, takes the arrays.
 """
 
 from __future__ import annotations
@@ -25,17 +30,11 @@ import numpy as np
 
 from pmodes.engine.composition import reactant_enthalpy_over_r
 from pmodes.engine.emissions import co_relaxation_rate_per_s, co_step, zeldovich_rates, zeldovich_step
-from pmodes.engine.fields import (
-    PAR_CHEMISTRY_SUBSTEPS,
-    PAR_FLAME_MIXING_DEG,
-    PAR_N_SLICES,
-    STATUS_EQUILIBRIUM_FAILED,
-    STATUS_OK,
-)
+from pmodes.engine.fields import STATUS_EQUILIBRIUM_FAILED, STATUS_OK
 from pmodes.engine.flame import flame_temperature
-from pmodes.engine.mixture import COL_T_MID, N_PRODUCTS, poly_cp_over_r
-from pmodes.engine.zones import MIN_BURNED_FRACTION_FOR_RECOVERY, set_burned_moles
-from pmodes.jit import njit
+from pmodes.engine.mixture import COL_T_MID, N_PRODUCTS
+from pmodes.engine.zones import MIN_BURNED_FRACTION_FOR_RECOVERY, isentropic_temperature_k, set_burned_moles
+from pmodes.jit import njit, njit_inline
 from pmodes.thermo.equilibrium import equilibrium_track_tol, predict_state
 from pmodes.thermo.species import I_CO, I_N, I_NO, I_O2, I_OH, MOLAR_MASS_KG_PER_MOL, R_J_PER_MOL_K
 
@@ -70,6 +69,8 @@ Elements = namedtuple("Elements", (
     "p_solved",
     "theta_born",  # birth angle [deg ATDC]
     "seed_x",  # the ignition flame's products, which warm-start the first element
+    "reactants",  # mol of the 13 species each element is born from (the charge, or its diffusion-flame share)
+    "atoms",  # their atoms and the fuel's (C, H, O, N, Ar) [mol]
 ))
 
 # One crank-angle step as the elements see it: its end angle and length, the pressure and unburned
@@ -81,8 +82,8 @@ ElementStep = namedtuple("ElementStep", (
 
 
 @njit
-def new_elements(n_slices):
-    """Unborn :data:`Elements` of one cycle."""
+def new_elements(n_slices, reactants, atoms):
+    """Unborn :data:`Elements` of one cycle, born from ``reactants`` with ``atoms``."""
     return Elements(
         born=np.zeros(n_slices, dtype=np.bool_),
         reacted=np.zeros(n_slices, dtype=np.bool_),
@@ -98,6 +99,8 @@ def new_elements(n_slices):
         p_solved=np.zeros(n_slices),
         theta_born=np.zeros(n_slices),
         seed_x=np.zeros(N_PRODUCTS),
+        reactants=reactants,
+        atoms=atoms,
     )
 
 
@@ -112,7 +115,7 @@ def _share_above(t_start_k, t_end_k, t_freeze_k):
 
 
 @njit
-def _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_work, step, seed_t, seed_p):
+def element_birth(table, burn, gas, elements, k, n_slices, seed_state, x_work, step, seed_t, seed_p):
     """Give birth to element k in this step; return the kernel status.
 
     ``seed_state``, ``seed_t`` and ``seed_p`` are the ignition flame's warm equilibrium state and its (T, p).
@@ -123,7 +126,6 @@ def _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_wo
     p = step.p_start_pa
     p_new = step.p_end_pa
     t_u_step_start = step.t_u_start_k
-    t_mid = table[0, COL_T_MID]
     e.born[k] = True
     if x_b > x_b_start:
         e.step_share[k] = min(1.0, max(MIN_STEP_SHARE, (x_b - (k + 0.5) / n_slices) / (x_b - x_b_start)))
@@ -143,8 +145,8 @@ def _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_wo
         predict_state(table, e.state[k], t_warm, e.p_solved[k - 1], t_warm, p_birth, x_work)
     else:
         predict_state(table, e.state[k], t_warm, seed_p, t_warm, p_birth, x_work)
-    h_reactants = reactant_enthalpy_over_r(table, burn.reactants, t_u_birth) + burn.h_elem_extra
-    t_k0 = flame_temperature(table, h_reactants, burn.b_elem, p_birth, e.state[k], x_work, step.t_b_k, t_warm)
+    h_reactants = reactant_enthalpy_over_r(table, e.reactants, t_u_birth) + burn.h_elem_extra
+    t_k0 = flame_temperature(table, h_reactants, e.atoms, p_birth, e.state[k], x_work, step.t_b_k, t_warm)
     e.theta_born[k] = step.theta_end_deg
     if burn.ci and x_b > x_b_start:
         # born where x_b crossed the element's mid-point within this step (linear in theta)
@@ -154,8 +156,7 @@ def _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_wo
     e.p_solved[k] = p_birth
     if not (t_k0 > 0.0):
         return STATUS_EQUILIBRIUM_FAILED
-    cp_k = poly_cp_over_r(zone.c_low if t_k0 < t_mid else zone.c_high, t_k0) / n_b_total
-    e.shape_t[k] = t_k0 * math.exp(math.log(p_new / p_birth) / cp_k)
+    e.shape_t[k] = isentropic_temperature_k(t_k0, math.log(p_new / p_birth), gas, table[0, COL_T_MID])
     mw = 0.0
     for j in range(N_PRODUCTS):
         e.x[k, j] = x_work[j]
@@ -165,124 +166,84 @@ def _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_wo
     return STATUS_OK
 
 
-@njit
-def _shape_and_birth(table, burn, zone, n_b_total, elements, n_slices, seed_state, x_work, step, seed_t, seed_p):
-    """Move the born elements along their isentropes, give birth to those x_b reached.
-
-    Returns (status, sum of step share x isentropic T, sum of step shares, number born).
-    """
-    e = elements
-    t_mid = table[0, COL_T_MID]
-    log_pressure_ratio = math.log(step.p_end_pa / step.p_start_pa)
-    mean_shape = 0.0
-    weight_born = 0.0
-    n_born = 0
-    for k in range(n_slices):
-        if e.born[k]:
-            # isentropic element: c_p of the burned-zone composition at the element's temperature
-            tt = e.shape_t[k]
-            cp_k = poly_cp_over_r(zone.c_low if tt < t_mid else zone.c_high, tt) / n_b_total
-            e.shape_t[k] *= math.exp(log_pressure_ratio / cp_k)
-        elif step.x_b_end >= (k + 0.5) / n_slices:
-            status = _birth(table, burn, zone, n_b_total, elements, k, n_slices, seed_state, x_work, step, seed_t,
-                            seed_p)
-            if status != STATUS_OK:
-                return status, mean_shape, weight_born, n_born
-        if e.born[k]:
-            mean_shape += e.step_share[k] * e.shape_t[k]
-            weight_born += e.step_share[k]
-            n_born += 1
-    return STATUS_OK, mean_shape, weight_born, n_born
+@njit_inline
+def si_element_temperature(shape_t_k, scale, step_share_k, step):
+    """SI: (T_k, dilution 1, reacting time: the share of the step since its birth) of an element."""
+    return shape_t_k * scale, 1.0, step.dt_s * step_share_k
 
 
-@njit
-def si_element_temperature(elements, k, scale, step):
-    """SI: (T_k, dilution 1, reacting time: the share of the step since its birth) of element k."""
-    return elements.shape_t[k] * scale, 1.0, step.dt_s * elements.step_share[k]
-
-
-@njit
-def ci_element_temperature(params, burn, elements, k, step, omega_rad_s):
-    """CI: (T_k, dilution, reacting time) of element k mixing into the lean mean burned zone."""
+@njit_inline
+def ci_element_temperature(shape_t_k, theta_born_k, burn, step, omega_rad_s, mixing_deg):
+    """CI: (T_k, dilution, reacting time) of an element mixing into the lean mean burned zone."""
     # diffusion-flame gas mixes into the lean mean burned zone (e-folding mixing_deg); the element reacts for
     # the part of the step since its birth, at the midpoint of that interval (its temperature falls fast by
     # mixing, so an end-of-step value would be first order)
     f0_element = burn.f0_element
     t_b = step.t_b_k
-    age_deg = step.theta_end_deg - elements.theta_born[k]
+    age_deg = step.theta_end_deg - theta_born_k
     reacting_deg = min(step.dtheta_deg, age_deg)
     dt_chem = reacting_deg * DEG / omega_rad_s
-    w_mix = math.exp(-(age_deg - 0.5 * reacting_deg) / params[PAR_FLAME_MIXING_DEG])
-    t_k = t_b + (elements.shape_t[k] - t_b) * w_mix
+    w_mix = math.exp(-(age_deg - 0.5 * reacting_deg) / mixing_deg)
+    t_k = t_b + (shape_t_k - t_b) * w_mix
     dilution = f0_element + (1.0 - f0_element) * (1.0 - w_mix)  # the element's present mass over its final mass
     return t_k, dilution, dt_chem
 
 
-@njit
-def _kinetics(table, burn, elements, k, n_sub, x_work, t_prev_k, t_k, dilution, dt_chem, p_new):
-    """NO and CO of element k over a step ending at (t_k, p_new); return the equilibrium iterations (< 0: failed)."""
-    e = elements
+@njit_inline
+def freeze_shares(reacted, t_prev_k, t_k):
+    """(NO, CO) shares of the step an element reacts for."""
     no_share = 1.0
     co_share = 1.0 if t_k >= CO_FREEZE_K else 0.0
-    if e.reacted[k]:
-        # the step that cools the element through a freeze temperature reacts for the share of the step
-        # spent above it (linear in T), so freezing does not jump with the step grid
+    if reacted:
+        # the step that cools the element through a freeze temperature reacts for the share of the step spent
+        # above it (linear in T), so freezing does not jump with the step grid
         no_share = _share_above(t_prev_k, t_k, KINETICS_FREEZE_K)
         co_share = _share_above(t_prev_k, t_k, CO_FREEZE_K)
-        if no_share <= 0.0:
-            return 0
-    e.reacted[k] = True
-    predict_state(table, e.state[k], e.t_solved[k], e.p_solved[k], t_k, p_new, e.x[k])
-    it = equilibrium_track_tol(table, t_k, p_new, burn.b_elem, e.state[k], x_work, 1, ELEMENT_TOLERANCE, False)
-    e.t_solved[k] = t_k
-    e.p_solved[k] = p_new
-    if it < 0:
-        return it
-    mw = 0.0
-    for j in range(N_PRODUCTS):
-        e.x[k, j] = x_work[j]
-        mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
-    e.mw[k] = mw
-    rho = p_new * mw / (R_J_PER_MOL_K * t_k)  # kg/m^3
-    r1, r23, no_eq = zeldovich_rates(t_k, p_new, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH])
-    no_conc = e.no[k] / dilution * rho * 1e-6  # mol/cm^3
+    return no_share, co_share
+
+
+@njit_inline
+def no_and_co_step(no_k, co_k, t_k, p_pa, mw, x_n, x_no, x_o2, x_oh, x_co, dilution, dt_chem, no_share, co_share,
+                   n_sub):
+    """(NO, CO) [mol per kg of the element's final mass] after a step at the equilibrium radicals x_*."""
+    rho = p_pa * mw / (R_J_PER_MOL_K * t_k)  # kg/m^3
+    r1, r23, no_eq = zeldovich_rates(t_k, p_pa, x_n, x_no, x_o2, x_oh)
+    no_conc = no_k / dilution * rho * 1e-6  # mol/cm^3
     no_conc = zeldovich_step(no_conc, r1, r23, no_eq, dt_chem * no_share, n_sub)
-    e.no[k] = no_conc * dilution / (rho * 1e-6)
+    no_k = no_conc * dilution / (rho * 1e-6)
     if co_share > 0.0:
-        rate = co_relaxation_rate_per_s(t_k, p_new, x_work[I_OH], x_work[I_O2])
-        e.co[k] = co_step(e.co[k] / dilution, x_work[I_CO] / mw, rate, dt_chem * co_share) * dilution
-    return it
+        rate = co_relaxation_rate_per_s(t_k, p_pa, x_oh, x_o2)
+        co_k = co_step(co_k / dilution, x_co / mw, rate, dt_chem * co_share) * dilution
+    return no_k, co_k
 
 
-@njit
-def mean_burned_composition(table, charge, zone, elements, n_slices):
-    """SI: set the burned zone to the mole-weighted mean of its elements; return its total moles."""
-    total = 0.0
-    for j in range(N_PRODUCTS):
-        acc = 0.0
-        for k in range(n_slices):
-            if elements.born[k]:
-                acc += elements.step_share[k] * elements.x[k, j] / elements.mw[k]
-        zone.x[j] = acc
-        total += acc
-    for j in range(N_PRODUCTS):
-        zone.x[j] /= total
-    return set_burned_moles(table, charge.b_u, zone)
-
-
-@njit
-def advance_elements(table, params, charge, burn, zone, n_b_total, elements, seed_state, x_work, step, seed_t,
-                     seed_p, omega_rad_s, t_max_burned):
+@njit_inline
+def advance_elements(table, burn, gas, zone, b_u, elements, seed_state, x_work, step, seed_t, seed_p, omega_rad_s,
+                     n_slices, n_sub, mixing_deg, t_max_burned):
     """Births, temperatures and kinetics of the elements over one step of the burning cycle.
 
-    Returns (status, peak element temperature so far, equilibrium iterations spent, burned-zone moles).
+    ``gas`` is the :data:`pmodes.engine.zones.CylinderGas` of the step; ``seed_state``, ``seed_t`` and
+    ``seed_p`` are the ignition flame's warm equilibrium state and its (T, p). Returns (status, peak element
+    temperature so far, equilibrium iterations spent, burned-zone moles).
     """
-    n_slices = int(params[PAR_N_SLICES])
-    n_sub = int(params[PAR_CHEMISTRY_SUBSTEPS])
-    status, mean_shape, weight_born, n_born = _shape_and_birth(table, burn, zone, n_b_total, elements, n_slices,
-                                                               seed_state, x_work, step, seed_t, seed_p)
-    if status != STATUS_OK:
-        return status, t_max_burned, 0, n_b_total
+    t_mid = table[0, COL_T_MID]
+    p_new = step.p_end_pa
+    log_pressure_ratio = math.log(p_new / step.p_start_pa)
+    mean_shape = 0.0
+    weight_born = 0.0
+    n_born = 0
+    for k in range(n_slices):
+        if elements.born[k]:
+            # isentropic element: c_p of the burned-zone composition at the element's temperature
+            elements.shape_t[k] = isentropic_temperature_k(elements.shape_t[k], log_pressure_ratio, gas, t_mid)
+        elif step.x_b_end >= (k + 0.5) / n_slices:
+            status = element_birth(table, burn, gas, elements, k, n_slices, seed_state, x_work, step, seed_t, seed_p)
+            if status != STATUS_OK:
+                return status, t_max_burned, 0, gas.n_b
+        if elements.born[k]:
+            mean_shape += elements.step_share[k] * elements.shape_t[k]
+            weight_born += elements.step_share[k]
+            n_born += 1
     scale = 1.0
     if n_born > 0 and weight_born > 0.0 and step.x_b_end > MIN_BURNED_FRACTION_FOR_RECOVERY:
         scale = step.t_b_k / (mean_shape / weight_born)
@@ -292,20 +253,73 @@ def advance_elements(table, params, charge, burn, zone, n_b_total, elements, see
             continue
         t_prev_k = elements.t[k]
         if burn.ci:
-            t_k, dilution, dt_chem = ci_element_temperature(params, burn, elements, k, step, omega_rad_s)
+            t_k, dilution, dt_chem = ci_element_temperature(elements.shape_t[k], elements.theta_born[k], burn, step,
+                                                            omega_rad_s, mixing_deg)
         else:
-            t_k, dilution, dt_chem = si_element_temperature(elements, k, scale, step)
+            t_k, dilution, dt_chem = si_element_temperature(elements.shape_t[k], scale, elements.step_share[k], step)
         elements.t[k] = t_k
         if t_k > t_max_burned:
             t_max_burned = t_k
-        it = _kinetics(table, burn, elements, k, n_sub, x_work, t_prev_k, t_k, dilution, dt_chem, step.p_end_pa)
+        no_share, co_share = freeze_shares(elements.reacted[k], t_prev_k, t_k)
+        if no_share <= 0.0:
+            continue
+        elements.reacted[k] = True
+        state_k = elements.state[k]
+        predict_state(table, state_k, elements.t_solved[k], elements.p_solved[k], t_k, p_new, elements.x[k])
+        it = equilibrium_track_tol(table, t_k, p_new, elements.atoms, state_k, x_work, 1, ELEMENT_TOLERANCE, False)
+        elements.t_solved[k] = t_k
+        elements.p_solved[k] = p_new
         if it < 0:
-            return STATUS_EQUILIBRIUM_FAILED, t_max_burned, iterations, n_b_total
+            return STATUS_EQUILIBRIUM_FAILED, t_max_burned, iterations, gas.n_b
         iterations += it
+        mw = 0.0
+        for j in range(N_PRODUCTS):
+            elements.x[k, j] = x_work[j]
+            mw += x_work[j] * MOLAR_MASS_KG_PER_MOL[j]
+        elements.mw[k] = mw
+        elements.no[k], elements.co[k] = no_and_co_step(
+            elements.no[k], elements.co[k], t_k, p_new, mw, x_work[I_N], x_work[I_NO], x_work[I_O2], x_work[I_OH],
+            x_work[I_CO], dilution, dt_chem, no_share, co_share, n_sub)
+    n_b_total = gas.n_b
     # the burned zone's composition (for its energy) is the mole-weighted mean of its elements (SI; the CI
     # elements hold the diffusion-flame mixture, so the CI mean zone keeps the lean products)
     if n_born > 0 and not burn.ci:
-        n_b_total = mean_burned_composition(table, charge, zone, elements, n_slices)
+        total = 0.0
+        for j in range(N_PRODUCTS):
+            acc = 0.0
+            for k in range(n_slices):
+                if elements.born[k]:
+                    acc += elements.step_share[k] * elements.x[k, j] / elements.mw[k]
+            zone.x[j] = acc
+            total += acc
+        for j in range(N_PRODUCTS):
+            zone.x[j] /= total
+        n_b_total = set_burned_moles(table, b_u, zone)
     for k in range(n_slices):
         elements.step_share[k] = 1.0
     return STATUS_OK, t_max_burned, iterations, n_b_total
+
+
+@njit_inline
+def mean_element_temperature_k(elements, n_slices, t_b_k):
+    """Mean temperature of the born elements (``t_b_k`` before the first is born)."""
+    t_mean = t_b_k
+    n_hot = 0
+    t_hot = 0.0
+    for k in range(n_slices):
+        if elements.born[k]:
+            t_hot += elements.t[k]
+            n_hot += 1
+    if n_hot > 0:
+        t_mean = t_hot / n_hot
+    return t_mean
+
+
+@njit_inline
+def hottest_element_k(elements, n_slices):
+    """Temperature of the hottest born element (NaN if none)."""
+    hottest = math.nan
+    for k in range(n_slices):
+        if elements.born[k] and not (elements.t[k] <= hottest):
+            hottest = elements.t[k]
+    return hottest

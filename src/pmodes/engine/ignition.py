@@ -52,13 +52,15 @@ from pmodes.engine.fields import (
     PAR_RAIL_PRESSURE_PA,
 )
 from pmodes.engine.mixture import N_PRODUCTS
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 from pmodes.thermo.species import I_H2O, MOLAR_MASS_KG_PER_MOL
 
 # CI: the diffusion flame burns near stoichiometric (Dec's conceptual model, SAE 970873): each burned-gas
 # element is born at the adiabatic flame temperature of fuel + the share of the charge that makes this phi.
 DIFFUSION_FLAME_PHI = 1.0
 
+# The burn law and the elements' birth constants: values only, so the per-step kernels take it without reference
+# counting (the arrays the elements are born from go to pmodes.engine.elements.new_elements).
 Burn = namedtuple("Burn", (
     "ci",
     "theta_start",  # start of combustion [deg ATDC]
@@ -68,9 +70,7 @@ Burn = namedtuple("Burn", (
     "theta_soi",  # start of injection [deg ATDC] (SI: the spark)
     "delay_deg",  # CI: ignition delay (NaN for SI)
     "injection_deg",  # CI: injection duration (NaN for SI)
-    "reactants",  # moles of the 13 species an element is born from (the charge, or its flame share)
-    "b_elem",  # their atoms + the fuel's
-    "h_elem_extra",  # CI: H/R [K mol] of the injected liquid fuel, added to the reactants' enthalpy
+    "h_elem_extra",  # CI: H/R [K mol] of the injected liquid fuel, added to the elements' reactant enthalpy
     "f0_element",  # share of an element's final (diluted) mass present at its birth
 ))
 
@@ -85,9 +85,12 @@ def _reactants(n_all, share):
 
 @njit
 def si_burn(inputs, params, charge):
-    """The :data:`Burn` of an SI or a motored point: the spark starts it, the duration is set at the spark."""
+    """(:data:`Burn`, element reactants [mol], their atoms [mol]) of an SI or a motored point.
+
+    The spark starts the burn, whose duration is set at the spark; the elements are born from the whole charge.
+    """
     theta_start = -inputs[INP_SPARK_ADVANCE_DEG_BTDC]
-    return Burn(
+    burn = Burn(
         ci=params[PAR_COMBUSTION_MODE] == COMBUSTION_CI,
         theta_start=theta_start,
         duration=math.nan,
@@ -96,16 +99,18 @@ def si_burn(inputs, params, charge):
         theta_soi=theta_start,
         delay_deg=math.nan,
         injection_deg=math.nan,
-        reactants=_reactants(charge.n_all, 1.0),
-        b_elem=charge.b_u,
         h_elem_extra=0.0,
         f0_element=1.0,
     )
+    return burn, _reactants(charge.n_all, 1.0), charge.b_u
 
 
 @njit
 def ci_burn(inputs, params, table, cylinder, fresh, charge):
-    """The :data:`Burn` of a fired CI point: ignition delay, premixed fraction, durations, diffusion flame."""
+    """(:data:`Burn`, element reactants [mol], their atoms [mol]) of a fired CI point.
+
+    Ignition delay, premixed fraction and durations; the elements are born from the diffusion flame.
+    """
     rpm = inputs[INP_RPM]
     evo = params[PAR_EVO_DEG_ATDC]
     m_fuel = fresh.m_fuel
@@ -125,7 +130,7 @@ def ci_burn(inputs, params, table, cylinder, fresh, charge):
     b_elem = np.zeros(5)
     element_amounts(table, share * charge.n_u, fresh.n_f, fresh.fuel_atoms, b_elem)
     m_u_gas = charge.m_total - m_fuel
-    return Burn(
+    burn = Burn(
         ci=True,
         theta_start=theta_start,
         duration=duration,
@@ -134,11 +139,10 @@ def ci_burn(inputs, params, table, cylinder, fresh, charge):
         theta_soi=theta_soi,
         delay_deg=delay_deg,
         injection_deg=injection_deg,
-        reactants=_reactants(charge.n_all, share),
-        b_elem=b_elem,
         h_elem_extra=fresh.n_f * fresh.h_injected_over_r,
         f0_element=(share * m_u_gas + m_fuel) / charge.m_total,
     )
+    return burn, _reactants(charge.n_all, share), b_elem
 
 
 @njit
@@ -151,7 +155,7 @@ def si_burn_duration_deg(inputs, params, fresh, charge, t_k, p_pa):
                              params[PAR_FLAME_B_M_M_PER_S], params[PAR_FLAME_B_PHI_M_PER_S])
 
 
-@njit
+@njit_inline
 def burned_fraction(theta_deg, burn, duration_deg):
     """x_b(theta): the SI Wiebe, or the CI double Wiebe with premixed fraction beta."""
     if burn.ci:
@@ -177,7 +181,7 @@ def burn_angle_outputs(out, burn, duration_deg):
     out[O_BURN_DURATION_DEG] = duration_deg
 
 
-@njit
+@njit_inline
 def injected_fraction(theta_deg, burn):
     """CI: share of the fuel injected by theta (linear over the injection duration)."""
     return min(max((theta_deg - burn.theta_soi) / max(burn.injection_deg, 1e-3), 0.0), 1.0)

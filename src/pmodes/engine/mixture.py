@@ -46,6 +46,16 @@ def accumulate_product_coefficients(table, moles, out_low, out_high):
 
 
 @njit
+def coefficient_tuple(c):
+    """The 7 lumped coefficients of ``c`` as a tuple.
+
+    A tuple is a value: the per-step kernels take it without numba's reference counting, which costs two
+    atomic operations per array argument and call. The polynomial kernels below accept either.
+    """
+    return (c[0], c[1], c[2], c[3], c[4], c[5], c[6])
+
+
+@njit
 def poly_u_over_r(c, total_moles, t):
     """U/R [mol K] of a lumped polynomial: sum n (h/R) - N T."""
     return (

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 
 R_CAL_PER_MOL_K = 1.98720425864083
 FORMATION_ACTIVATION_CAL_PER_MOL = 12500.0
@@ -67,24 +67,14 @@ def soot_step(soot_kg, formation_kg_per_s, oxidation_per_s, dt_s):
     return soot_kg * decay + formation_kg_per_s / oxidation_per_s * (1.0 - decay)
 
 
-@njit
-def cylinder_soot_step(soot_kg, born, t_elements_k, t_b_k, injected_fraction, x_b, m_fuel_kg, p_pa, x_o2,
-                       formation_coefficient, dt_s):
+@njit_inline
+def cylinder_soot_step(soot_kg, t_soot_k, injected_fraction, x_b, m_fuel_kg, p_pa, x_o2, formation_coefficient,
+                       dt_s):
     """CI soot mass after one crank-angle step ending at pressure ``p_pa`` [kg].
 
-    ``born`` and ``t_elements_k``: the burned-gas elements and their temperatures; ``x_o2``: the O2 mole
-    fraction of the burned zone.
+    ``t_soot_k``: the temperature of the diffusion-flame gas; ``x_o2``: the O2 mole fraction of the burned zone.
     """
-    t_soot = t_b_k
-    n_hot = 0
-    t_hot = 0.0
-    for k in range(born.shape[0]):
-        if born[k]:
-            t_hot += t_elements_k[k]
-            n_hot += 1
-    if n_hot > 0:
-        t_soot = t_hot / n_hot
     vapour = max(injected_fraction - x_b, 0.0) * m_fuel_kg
-    formation = hiroyasu_formation_kg_per_s(vapour, p_pa * 1e-5, t_soot, formation_coefficient)
-    oxidation = soot_oxidation_rate_per_s(t_soot, x_o2 * p_pa / 101325.0)
+    formation = hiroyasu_formation_kg_per_s(vapour, p_pa * 1e-5, t_soot_k, formation_coefficient)
+    oxidation = soot_oxidation_rate_per_s(t_soot_k, x_o2 * p_pa / 101325.0)
     return soot_step(soot_kg, formation, oxidation, dt_s)
