@@ -1,9 +1,10 @@
 """The single place that sets numba's compilation policy for every pMODES kernel.
 
 Kernels are decorated with :func:`njit` (serial) or :func:`njit_parallel` (``prange`` over operating
-points); :func:`njit_inline` marks a small per-step stage that numba inlines into its caller at compile time
-(numba IR), so that calling it costs no argument passing. The plain-Python function stays reachable as
-``kernel.py_func`` for reference tests.
+points); :func:`njit_inline` marks a stage that numba inlines into its caller at compile time (numba IR): the
+engine's per-step stages, whose calls would otherwise cost argument passing and reference counting at every
+crank-angle step, and its once-per-point stages, which compile faster inside their caller than as separate
+functions. The plain-Python function stays reachable as ``kernel.py_func`` for reference tests.
 
 On-disk caching. Compiling the engine kernels takes tens of seconds, so compiled code is cached
 (``cache=True``) in a directory keyed by a hash of all pmodes sources: numba's own cache key only looks at

@@ -49,7 +49,7 @@ from pmodes.engine.fields import (
 )
 from pmodes.engine.geometry import cylinder_volume_m3
 from pmodes.engine.mixture import N_PRODUCTS, accumulate_product_coefficients, mixture_cp_over_r, species_u_over_r
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 from pmodes.thermo.equilibrium import equilibrium_kernel
 from pmodes.thermo.species import DRY_AIR_MOLE_FRACTIONS, I_FUEL, I_H2O, MOLAR_MASS_KG_PER_MOL, R_J_PER_MOL_K
 
@@ -91,7 +91,7 @@ Charge = namedtuple("Charge", (
 ))
 
 
-@njit
+@njit_inline
 def fresh_charge(inputs, params, table):
     """Air, water and fuel trapped per cylinder and cycle (a :data:`FreshCharge`)."""
     m_air = inputs[INP_AIR_MASS_KG]
@@ -131,7 +131,7 @@ def fresh_charge(inputs, params, table):
     )
 
 
-@njit
+@njit_inline
 def residual_gas_composition(table, fresh, eq_state, x_work, x_res_gas):
     """Fill ``x_res_gas`` with the residual's mole fractions; return the kernel status.
 
@@ -152,7 +152,7 @@ def residual_gas_composition(table, fresh, eq_state, x_work, x_res_gas):
     return STATUS_OK
 
 
-@njit
+@njit_inline
 def trapped_charge(inputs, params, table, cylinder, fresh, x_res_gas):
     """Fresh charge + residual of composition ``x_res_gas``, mixed to the IVC state (a :data:`Charge`)."""
     t_res = inputs[INP_RESIDUAL_TEMPERATURE_K]
@@ -207,7 +207,7 @@ def trapped_charge(inputs, params, table, cylinder, fresh, x_res_gas):
     )
 
 
-@njit
+@njit_inline
 def _mixing_temperature(table, fresh, n_res, n_all, n_total, t_fresh, t_res):
     """Temperature of the adiabatic mix of fresh charge at ``t_fresh`` and residual at ``t_res`` (Newton)."""
     h_target = 0.0

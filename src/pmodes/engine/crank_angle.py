@@ -185,29 +185,43 @@ def rk4_step(table, gas, cylinder, ivc, burn, duration, ignited, burning, theta_
     heat, T, p, x_b, gas moles) at the step end.
     """
     dtheta = dtheta_deg * DEG
+    k_u1 = k_u2 = k_u3 = k_u4 = 0.0
+    k_w1 = k_w2 = k_w3 = k_w4 = 0.0
+    k_q1 = k_q2 = k_q3 = k_q4 = 0.0
+    th = theta_deg
+    hq = 0.0
+    t_stage = t
     mix = stage_mixture(theta_deg, gas, cylinder, burn, duration, ignited)
-    t1, hq, k_w1, k_q1, k_u1 = stage_rates(table, gas, cylinder, ivc, mix, u0, t, burning, 0.0, True)
-    if not (t1 > 0.0):
-        return STATUS_TEMPERATURE_FAILED, u0, 0.0, 0.0, t1, math.nan, mix.x_b, mix.n_mix
-    mix = stage_mixture(theta_deg + 0.5 * dtheta_deg, gas, cylinder, burn, duration, ignited)
-    t2, hq, k_w2, k_q2, k_u2 = stage_rates(table, gas, cylinder, ivc, mix, u0 + 0.5 * dtheta * k_u1, t1, burning, hq,
-                                           True)
-    if not (t2 > 0.0):
-        return STATUS_TEMPERATURE_FAILED, u0, 0.0, 0.0, t2, math.nan, mix.x_b, mix.n_mix
-    t3, hq, k_w3, k_q3, k_u3 = stage_rates(table, gas, cylinder, ivc, mix, u0 + 0.5 * dtheta * k_u2, t2, burning, hq,
-                                           False)
-    if not (t3 > 0.0):
-        return STATUS_TEMPERATURE_FAILED, u0, 0.0, 0.0, t3, math.nan, mix.x_b, mix.n_mix
-    mix = stage_mixture(theta_deg + dtheta_deg, gas, cylinder, burn, duration, ignited)
-    t4, hq, k_w4, k_q4, k_u4 = stage_rates(table, gas, cylinder, ivc, mix, u0 + dtheta * k_u3, t3, burning, hq, True)
-    if not (t4 > 0.0):
-        return STATUS_TEMPERATURE_FAILED, u0, 0.0, 0.0, t4, math.nan, mix.x_b, mix.n_mix
+    for s in range(4):
+        if s == 0:
+            u_s = u0
+        elif s == 1:
+            th = theta_deg + 0.5 * dtheta_deg
+            u_s = u0 + 0.5 * dtheta * k_u1
+        elif s == 2:
+            u_s = u0 + 0.5 * dtheta * k_u2
+        else:
+            th = theta_deg + dtheta_deg
+            u_s = u0 + dtheta * k_u3
+        if s == 1 or s == 3:  # stage 0's mixture is computed above; stages 1 and 2 share the mid-step angle
+            mix = stage_mixture(th, gas, cylinder, burn, duration, ignited)
+        t_stage, hq, k_w, k_q, k_u = stage_rates(table, gas, cylinder, ivc, mix, u_s, t_stage, burning, hq, s != 2)
+        if not (t_stage > 0.0):
+            return STATUS_TEMPERATURE_FAILED, u0, 0.0, 0.0, t_stage, math.nan, mix.x_b, mix.n_mix
+        if s == 0:
+            k_u1, k_w1, k_q1 = k_u, k_w, k_q
+        elif s == 1:
+            k_u2, k_w2, k_q2 = k_u, k_w, k_q
+        elif s == 2:
+            k_u3, k_w3, k_q3 = k_u, k_w, k_q
+        else:
+            k_u4, k_w4, k_q4 = k_u, k_w, k_q
     u_state = u0 + dtheta / 6.0 * (k_u1 + 2.0 * k_u2 + 2.0 * k_u3 + k_u4)
     d_work = dtheta / 6.0 * (k_w1 + 2.0 * k_w2 + 2.0 * k_w3 + k_w4)
     d_wall_heat = dtheta / 6.0 * (k_q1 + 2.0 * k_q2 + 2.0 * k_q3 + k_q4)
     # x_b, mixture coefficients and volume of the last stage are those of the step end
     t_new = temperature_from_energy(u_state + gas.injected_enthalpy_over_r * mix.x_b, mix.c_low, mix.c_high,
-                                    table[0, COL_T_MID], mix.n_products, mix.n_fuel, table, t4)
+                                    table[0, COL_T_MID], mix.n_products, mix.n_fuel, table, t_stage)
     if not (t_new > 0.0):
         return STATUS_TEMPERATURE_FAILED, u_state, d_work, d_wall_heat, t_new, math.nan, mix.x_b, mix.n_mix
     return STATUS_OK, u_state, d_work, d_wall_heat, t_new, mix.n_mix * R_J_PER_MOL_K * t_new / mix.v_m3, mix.x_b, mix.n_mix

@@ -23,7 +23,7 @@ from pmodes.engine.fields import (
     PAR_SWIRL_RATIO,
 )
 from pmodes.engine.heat_transfer import WOSCHNI_C1_CLOSED
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 
 Cylinder = namedtuple("Cylinder", (
     "bore_m",
@@ -40,7 +40,7 @@ Cylinder = namedtuple("Cylinder", (
 ))
 
 
-@njit
+@njit_inline
 def cylinder_of_point(inputs, params):
     """The :data:`Cylinder` of one operating point (``inputs``: INPUT_FIELDS, ``params``: PARAM_FIELDS)."""
     rpm = inputs[INP_RPM]

@@ -81,7 +81,7 @@ ElementStep = namedtuple("ElementStep", (
 ))
 
 
-@njit
+@njit_inline
 def new_elements(n_slices, reactants, atoms):
     """Unborn :data:`Elements` of one cycle, born from ``reactants`` with ``atoms``."""
     return Elements(

@@ -41,7 +41,7 @@ from pmodes.engine.fields import (
     PAR_TURBINE_BACK_PRESSURE_RATIO,
 )
 from pmodes.engine.mixture import N_PRODUCTS, mixture_cp_over_r, species_u_over_r
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 from pmodes.thermo.species import I_FUEL, R_J_PER_MOL_K, T_REF_K
 
 # Exhaust-port heat loss: T_exh = T_w + (T_port - T_w) exp(-NTU), NTU = NTU_rated (mdot_rated/mdot)^0.4.
@@ -50,7 +50,7 @@ from pmodes.thermo.species import I_FUEL, R_J_PER_MOL_K, T_REF_K
 PORT_NTU_FLOW_EXPONENT = 0.4
 
 
-@njit
+@njit_inline
 def back_pressure_pa(p_amb, k_bp, mass_flow_kg_per_s, t_exh_k, ci, turbine_ratio, p_in):
     """Exhaust-manifold pressure p_amb + k mdot^2 T/p_amb; CI: at least ``turbine_ratio`` x ``p_in``."""
     p_exh = p_amb + k_bp * mass_flow_kg_per_s * mass_flow_kg_per_s * t_exh_k / p_amb
@@ -59,7 +59,7 @@ def back_pressure_pa(p_amb, k_bp, mass_flow_kg_per_s, t_exh_k, ci, turbine_ratio
     return p_exh
 
 
-@njit
+@njit_inline
 def energy_books(out, table, params, fresh, charge, zone, cycle):
     """Write the closed cycle's energy outputs (fuel energy, heat released, work, wall heat, closure)."""
     x_b_end = 1.0 if cycle.ignited else 0.0
@@ -94,7 +94,7 @@ def energy_books(out, table, params, fresh, charge, zone, cycle):
     out[O_ENERGY_CLOSURE_ERROR] = (heat_released - work - wall_heat - sensible_change) / denominator
 
 
-@njit
+@njit_inline
 def exhaust_state(out, inputs, params, table, fresh, charge, zone, cycle):
     """Blowdown from the EVO state and the exhaust port; write the EVO and exhaust outputs, return p_exh [Pa]."""
     rpm = inputs[INP_RPM]

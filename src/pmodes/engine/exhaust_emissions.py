@@ -34,14 +34,14 @@ from pmodes.engine.fields import (
     PAR_N_CYLINDERS,
     PAR_N_SLICES,
 )
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 from pmodes.thermo.species import I_CO2
 
 # CI: crevice gas is air (the fuel is injected into the bowl); this share of it carries unburned fuel.
 CI_CREVICE_FUEL_SHARE = 0.05
 
 
-@njit
+@njit_inline
 def unburned_hc_fraction(params, cylinder, charge, p_max_pa):
     """Share of the fuel that leaves as unburned HC (crevice model; CI: the fuel-carrying share)."""
     mw_u = (charge.m_total) / charge.n_u_total_with_fuel
@@ -53,7 +53,7 @@ def unburned_hc_fraction(params, cylinder, charge, p_max_pa):
     return hc_frac
 
 
-@njit
+@njit_inline
 def emission_outputs(out, inputs, params, cylinder, fresh, charge, elements, cycle, power_w):
     """Write the NO, CO, HC, CO2 and soot outputs (ppm / % of the exhaust, g/s, g/kWh)."""
     n_slices = int(params[PAR_N_SLICES])

@@ -75,7 +75,7 @@ Burn = namedtuple("Burn", (
 ))
 
 
-@njit
+@njit_inline
 def _reactants(n_all, share):
     reactants = np.zeros(N_PRODUCTS + 1)
     for j in range(N_PRODUCTS + 1):
@@ -83,7 +83,7 @@ def _reactants(n_all, share):
     return reactants
 
 
-@njit
+@njit_inline
 def si_burn(inputs, params, charge):
     """(:data:`Burn`, element reactants [mol], their atoms [mol]) of an SI or a motored point.
 
@@ -105,7 +105,7 @@ def si_burn(inputs, params, charge):
     return burn, _reactants(charge.n_all, 1.0), charge.b_u
 
 
-@njit
+@njit_inline
 def ci_burn(inputs, params, table, cylinder, fresh, charge):
     """(:data:`Burn`, element reactants [mol], their atoms [mol]) of a fired CI point.
 
@@ -145,7 +145,7 @@ def ci_burn(inputs, params, table, cylinder, fresh, charge):
     return burn, _reactants(charge.n_all, share), b_elem
 
 
-@njit
+@njit_inline
 def si_burn_duration_deg(inputs, params, fresh, charge, t_k, p_pa):
     """SI Wiebe duration [deg] from the unburned state (t_k, p_pa) at the spark."""
     # water mole fraction of the fresh charge, weighted (physics.md §6)
@@ -164,7 +164,7 @@ def burned_fraction(theta_deg, burn, duration_deg):
     return wiebe_burned_fraction(theta_deg, burn.theta_start, duration_deg)
 
 
-@njit
+@njit_inline
 def burn_angle_outputs(out, burn, duration_deg):
     """Write CA10, CA50, CA90 and the burn duration of an ignited cycle."""
     if burn.ci:

@@ -38,22 +38,22 @@ from pmodes.engine.fields import (
 )
 from pmodes.engine.friction import barnes_moss_fmep_bar, chen_flynn_fmep_bar
 from pmodes.engine.geometry import cylinder_volume_m3
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 
 
-@njit
+@njit_inline
 def si_fmep_pa(params, rpm):
     """Barnes-Moss friction (Heywood eq. 13.15) x the friction factor [Pa]."""
     return params[PAR_FRICTION_FACTOR] * barnes_moss_fmep_bar(rpm) * 1e5
 
 
-@njit
+@njit_inline
 def ci_fmep_pa(params, cylinder, p_max_pa):
     """Chen-Flynn friction at the peak pressure x the friction factor [Pa]."""
     return params[PAR_FRICTION_FACTOR] * chen_flynn_fmep_bar(p_max_pa * 1e-5, cylinder.mean_piston_speed_m_per_s) * 1e5
 
 
-@njit
+@njit_inline
 def performance(out, inputs, params, cylinder, fresh, charge, cycle, p_exh):
     """Write the mep, torque, power, flow and efficiency outputs; return the brake power [W]."""
     rpm = inputs[INP_RPM]

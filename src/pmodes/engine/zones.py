@@ -54,13 +54,13 @@ CylinderGas = namedtuple("CylinderGas", (
 ))
 
 
-@njit
+@njit_inline
 def new_burned_zone():
     """An empty :data:`BurnedZone` (set at ignition)."""
     return BurnedZone(x=np.zeros(N_PRODUCTS), moles=np.zeros(N_PRODUCTS), c_low=np.zeros(7), c_high=np.zeros(7))
 
 
-@njit
+@njit_inline
 def cylinder_gas(fresh, charge, zone, n_b_total):
     """The :data:`CylinderGas` of the charge and the burned zone ``zone`` of ``n_b_total`` moles."""
     return CylinderGas(
