@@ -111,7 +111,8 @@ def fresh_charge(inputs, params, table):
     n_f = m_fuel / mw_fuel
     h_injected_over_r = 0.0
     if ci:
-        h_injected_over_r = (species_u_over_r(table, I_FUEL, FUEL_INJECTION_TEMPERATURE_K) + FUEL_INJECTION_TEMPERATURE_K
+        h_injected_over_r = (species_u_over_r(table, I_FUEL, FUEL_INJECTION_TEMPERATURE_K)
+                             + FUEL_INJECTION_TEMPERATURE_K
                              - params[PAR_FUEL_VAPORIZATION_J_PER_KG] * mw_fuel / R_J_PER_MOL_K)
     b_fresh = np.zeros(5)
     element_amounts(table, n_fresh, n_f, fuel_atoms, b_fresh)

@@ -224,7 +224,8 @@ def rk4_step(table, gas, cylinder, ivc, burn, duration, ignited, burning, theta_
                                     table[0, COL_T_MID], mix.n_products, mix.n_fuel, table, t_stage)
     if not (t_new > 0.0):
         return STATUS_TEMPERATURE_FAILED, u_state, d_work, d_wall_heat, t_new, math.nan, mix.x_b, mix.n_mix
-    return STATUS_OK, u_state, d_work, d_wall_heat, t_new, mix.n_mix * R_J_PER_MOL_K * t_new / mix.v_m3, mix.x_b, mix.n_mix
+    p_new = mix.n_mix * R_J_PER_MOL_K * t_new / mix.v_m3
+    return STATUS_OK, u_state, d_work, d_wall_heat, t_new, p_new, mix.x_b, mix.n_mix
 
 
 @njit_inline

@@ -23,20 +23,20 @@ Emissions
 
 CI mode (``combustion_mode == COMBUSTION_CI``; docs/diesel.md)
     The unburned zone is air + water + residual (no fuel vapour): the injected liquid fuel enters the gas as
-    it burns, with its enthalpy at FUEL_INJECTION_TEMPERATURE_K minus its latent heat (the tracked state is
+    it burns, with its enthalpy at charge.FUEL_INJECTION_TEMPERATURE_K minus its latent heat (the tracked state is
     U - n_f h_inj x_b(theta), whose derivative is the SI right-hand side, so the RK4 and the energy books are
     shared). The ``spark_advance_deg_btdc`` input is the start of injection; combustion starts one
     Hardenberg-Hase delay later (evaluated at the TDC state of a polytropic compression from IVC) and follows
     the double Wiebe with the Watson premixed fraction (:mod:`pmodes.engine.ci_combustion`). The mean burned
     zone holds the whole charge's lean products (complete combustion: no dissociation at the temperatures of a
     lean diesel's mean burned gas). The burned-gas elements are born at the adiabatic flame temperature of a
-    stoichiometric diffusion flame (fuel + the share of the charge giving DIFFUSION_FLAME_PHI; Dec, SAE 970873)
+    stoichiometric diffusion flame (fuel + the share of the charge giving ignition.DIFFUSION_FLAME_PHI; Dec, SAE 970873)
     and then mix into the mean burned zone: T_k = T_b + (T_k,isentropic - T_b) w, w = exp(-(theta -
     theta_born)/flame_mixing_deg), which also dilutes their NO and CO (the element mass grows from its
     flame share f0 to its final 1/n_slices of the charge). Soot: Hiroyasu formation from the injected but
     unburned fuel and NSC oxidation (:mod:`pmodes.engine.soot`) at the mean temperature of the elements.
     Chen-Flynn friction (:mod:`pmodes.engine.friction`), Woschni with swirl, exhaust manifold >= the
-    turbine ratio x boost, and CI_CREVICE_FUEL_SHARE of the crevice gas as HC.
+    turbine ratio x boost, and exhaust_emissions.CI_CREVICE_FUEL_SHARE of the crevice gas as HC.
 
 Structure
     :func:`simulate_point` runs one compiled stage after the other, each in its own module:

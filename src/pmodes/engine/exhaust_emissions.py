@@ -14,7 +14,12 @@ from __future__ import annotations
 
 import math
 
-from pmodes.engine.emissions import HC_ESCAPE_FRACTION, HC_OXIDATION_CO_YIELD, HC_POST_OXIDATION_FRACTION, crevice_unburned_fraction
+from pmodes.engine.emissions import (
+    HC_ESCAPE_FRACTION,
+    HC_OXIDATION_CO_YIELD,
+    HC_POST_OXIDATION_FRACTION,
+    crevice_unburned_fraction,
+)
 from pmodes.engine.fields import (
     COMBUSTION_CI,
     INP_RPM,
@@ -90,7 +95,8 @@ def emission_outputs(out, inputs, params, cylinder, fresh, charge, elements, cyc
     mw_fuel = params[PAR_FUEL_MOLAR_MASS_KG_PER_MOL]
     out[O_NO_G_PER_S] = no_mol * exhaust_fraction * 30.006e-3 * cycles_per_s * 1e3
     out[O_CO_G_PER_S] = co_mol * exhaust_fraction * 28.010e-3 * cycles_per_s * 1e3
-    out[O_HC_G_PER_S] = hc_mol_c1 * exhaust_fraction * (mw_fuel / fuel_atoms[0] if fuel_atoms[0] > 0 else 0.0) * cycles_per_s * 1e3
+    out[O_HC_G_PER_S] = (hc_mol_c1 * exhaust_fraction * (mw_fuel / fuel_atoms[0] if fuel_atoms[0] > 0 else 0.0)
+                         * cycles_per_s * 1e3)
     out[O_CO2_G_PER_S] = co2_mol * exhaust_fraction * 44.009e-3 * cycles_per_s * 1e3
     soot_g_per_s = cycle.soot_kg * exhaust_fraction * cycles_per_s * 1e3
     out[O_SOOT_G_PER_S] = soot_g_per_s
