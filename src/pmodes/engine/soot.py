@@ -10,13 +10,17 @@
   rho_s = 2.0 g/cm^3 and diameter D_s = 25 nm, dm_so/dt = (6/(rho_s D_s)) m_s w.
 - The step solves dm_s/dt = F - k_ox m_s exactly for the step's F and k_ox (the exponential relaxation to
   F/k_ox), so it is stable and accurate at any crank-angle step, however fast the oxidation.
+- In the cylinder (:func:`cylinder_soot_step`): m_fg is the fuel injected (linear in crank angle over the
+  injection duration) but not yet burned, and both rates act at the temperature of the diffusion-flame gas
+  (the mean of the born burned-gas elements; the burned zone before the first is born) with the O2 of the
+  lean burned zone.
 """
 
 from __future__ import annotations
 
 import math
 
-from pmodes.jit import njit
+from pmodes.jit import njit, njit_inline
 
 R_CAL_PER_MOL_K = 1.98720425864083
 FORMATION_ACTIVATION_CAL_PER_MOL = 12500.0
@@ -61,3 +65,16 @@ def soot_step(soot_kg, formation_kg_per_s, oxidation_per_s, dt_s):
         return soot_kg + dt_s * formation_kg_per_s
     decay = math.exp(-kdt)
     return soot_kg * decay + formation_kg_per_s / oxidation_per_s * (1.0 - decay)
+
+
+@njit_inline
+def cylinder_soot_step(soot_kg, t_soot_k, injected_fraction, x_b, m_fuel_kg, p_pa, x_o2, formation_coefficient,
+                       dt_s):
+    """CI soot mass after one crank-angle step ending at pressure ``p_pa`` [kg].
+
+    ``t_soot_k``: the temperature of the diffusion-flame gas; ``x_o2``: the O2 mole fraction of the burned zone.
+    """
+    vapour = max(injected_fraction - x_b, 0.0) * m_fuel_kg
+    formation = hiroyasu_formation_kg_per_s(vapour, p_pa * 1e-5, t_soot_k, formation_coefficient)
+    oxidation = soot_oxidation_rate_per_s(t_soot_k, x_o2 * p_pa / 101325.0)
+    return soot_step(soot_kg, formation, oxidation, dt_s)
