@@ -28,12 +28,12 @@ FLAME_SPEED_CONSTANTS = {
     "ethanol": (1.11, 0.369, -1.405),  # methanol constants (closest alcohol in Metghalchi & Keck)
 }
 DEFAULT_FLAME_SPEED = FLAME_SPEED_CONSTANTS["gasoline"]
-INTAKE_HEATING_K = 15.0  # charge heating by ports and valves (physics.md §2: 10-25 K)
+INTAKE_HEATING_K = 15.0  # charge heating by ports and valves (docs/physics.md §2: 10-25 K)
 PORT_NTU_RATED = 0.35  # exhaust-port heat-exchanger NTU at rated flow
 PORT_WALL_TEMPERATURE_K = 450.0
 # Backflow during the 24 deg valve overlap of the default engine (a few % at part load; Heywood §6.4).
 DEFAULT_INTERNAL_EGR_FRACTION = 0.03
-RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (physics.md §12: 20-35 kPa)
+RATED_BACK_PRESSURE_PA = 25.0e3  # exhaust-system pressure drop at rated flow (docs/physics.md §12: 20-35 kPa)
 STEP_DEG_RANGE = (0.05, 5.0)  # crank-angle step of the integration [deg]
 #: Allowed values of each per-point input: (lowest, lowest itself allowed, highest or None, what is allowed).
 INPUT_LIMITS = {
@@ -68,7 +68,7 @@ LIQUID_FUEL_PROPERTIES = {"n-dodecane": (832.0, 0.36e6), "iso-octane": (692.0, 0
                           "gasoline": (745.0, 0.35e6), "ethanol": (789.0, 0.92e6)}
 DEFAULT_LIQUID_FUEL_PROPERTIES = (832.0, 0.36e6)
 INJECTOR_DISCHARGE_COEFFICIENT = 0.7  # sharp-edged diesel nozzle holes (Heywood §10.5: 0.6-0.8)
-# Double Wiebe (physics.md §6): premixed 0-100 % duration; diffusion = base + k x injection duration.
+# Double Wiebe (docs/physics.md §6): premixed 0-100 % duration; diffusion = base + k x injection duration.
 PREMIXED_DURATION_DEG = 7.0
 DIFFUSION_DURATION_BASE_DEG = 20.0
 DIFFUSION_DURATION_PER_INJECTION = 1.5
@@ -195,7 +195,7 @@ def fuel_table(fuel: Fuel) -> np.ndarray:
 
 def air_mass_for_inlet_pressure(engine: EngineGeometry, inlet_pressure_pa, inlet_temperature_k=298.15,
                                 volumetric_efficiency=0.9):
-    """Trapped dry-air mass per cylinder per cycle [kg]: eta_v rho_in V_d (physics.md §2)."""
+    """Trapped dry-air mass per cylinder per cycle [kg]: eta_v rho_in V_d (docs/physics.md §2)."""
     _validate_input("inlet_pressure_pa", inlet_pressure_pa)
     _validate_input("inlet_temperature_k", inlet_temperature_k)
     check_number("volumetric_efficiency", volumetric_efficiency, 0.05, 1.2, "0.05-1.2")

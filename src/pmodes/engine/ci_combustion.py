@@ -3,7 +3,7 @@
 - Injection duration from the orifice equation (Heywood §10.5): the fuel flow of ``n_holes`` holes of
   diameter d is mdot = C_d n_holes (pi d^2/4) sqrt(2 rho_f dp), dp = p_rail - p_cyl, so the injection lasts
   t_inj = m_f / mdot; in crank angle theta_inj = 6 N t_inj [deg].
-- Ignition delay, Hardenberg & Hase (SAE 790493; Heywood eq. 10.37; physics.md §6):
+- Ignition delay, Hardenberg & Hase (SAE 790493; Heywood eq. 10.37; docs/physics.md §6):
   tau_id[deg CA] = (0.36 + 0.22 S_p) exp[E_A (1/(R T) - 1/17190) (21.2/(p - 12.4))^0.63],
   E_A [J/mol] = 618,840/(CN + 25), T [K] and p [bar] at TDC of a polytropic compression from IVC, S_p in m/s.
 - Premixed fraction, Watson, Pilley & Marzouk (SAE 800029): beta = 1 - 0.926 phi^0.37 / tau_id[ms]^0.26,
@@ -26,7 +26,7 @@ from pmodes.thermo.species import R_J_PER_MOL_K
 DOUBLE_WIEBE_A = 6.9
 PREMIXED_WIEBE_M = 2.0
 DIFFUSION_WIEBE_M = 0.8
-# Polytropic exponent of the compression used to evaluate the delay at TDC (physics.md §6: n ~ 1.35).
+# Polytropic exponent of the compression used to evaluate the delay at TDC (docs/physics.md §6: n ~ 1.35).
 DELAY_POLYTROPIC_EXPONENT = 1.35
 # The correlation's pressure term diverges at 12.4 bar; low-pressure states are floored just above it.
 DELAY_MIN_PRESSURE_BAR = 14.0

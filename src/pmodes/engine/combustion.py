@@ -1,9 +1,9 @@
 """Spark-ignition heat release: Wiebe burn law and a flame-speed-scaled burn duration.
 
-- Wiebe function (Heywood eq. 9.23; physics.md §6): x_b = 1 - exp(-a y^(m+1)), y = (theta - theta_0)/dtheta,
+- Wiebe function (Heywood eq. 9.23; docs/physics.md §6): x_b = 1 - exp(-a y^(m+1)), y = (theta - theta_0)/dtheta,
   renormalised by 1 - exp(-a) so that the charge is fully burned at the end of the duration.
 - Laminar flame speed, Metghalchi & Keck (1982), with the Rhodes & Keck (1985) dilution factor.
-- Burn duration, turbulent-flame scaling (physics.md §6): S_T ~ u'^q S_L^(1-q) with u' ~ mean piston speed,
+- Burn duration, turbulent-flame scaling (docs/physics.md §6): S_T ~ u'^q S_L^(1-q) with u' ~ mean piston speed,
   so dtheta ~ N^(1-q) (S_L,ref/S_L)^(1-q) relative to a reference duration.
 """
 
@@ -15,7 +15,7 @@ from pmodes.jit import njit
 
 WIEBE_A = 5.0
 WIEBE_M = 2.0
-# Turbulent-flame exponent q (physics.md §6: 0.6-0.7) and the reference point of the duration model.
+# Turbulent-flame exponent q (docs/physics.md §6: 0.6-0.7) and the reference point of the duration model.
 FLAME_EXPONENT_Q = 0.65
 REFERENCE_DURATION_DEG = 55.0
 REFERENCE_SPEED_RPM = 2000.0
@@ -23,7 +23,7 @@ REFERENCE_SPEED_RPM = 2000.0
 REFERENCE_UNBURNED_TEMPERATURE_K = 650.0
 REFERENCE_PRESSURE_PA = 8.0e5
 REFERENCE_DILUTION = 0.10
-# Water vapour slows the flame more than burned-gas diluent per mole (physics.md §6: 1.2-1.5x).
+# Water vapour slows the flame more than burned-gas diluent per mole (docs/physics.md §6: 1.2-1.5x).
 WATER_DILUTION_WEIGHT = 1.35
 
 

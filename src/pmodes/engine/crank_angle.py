@@ -1,4 +1,4 @@
-"""The closed cycle IVC -> EVO on a crank-angle grid: fixed-step RK4 of the first law (physics.md §13).
+"""The closed cycle IVC -> EVO on a crank-angle grid: fixed-step RK4 of the first law (docs/physics.md §13).
 
 - State: the absolute internal energy U of the cylinder gas (formation included, NASA-7), with the piston
   work W and the wall heat Q_w: dU/dtheta = -p dV/dtheta - dQ_w/dtheta. The composition is that of the

@@ -1,4 +1,4 @@
-"""The closed engine cycle of one operating point, IVC to EVO, crank-angle resolved (DESIGN §3.1): spark
+"""The closed engine cycle of one operating point, IVC to EVO, crank-angle resolved (docs/design.md §3.1): spark
 ignition (SI, premixed charge, Wiebe) or compression ignition (CI, diesel; ``combustion_mode`` parameter).
 
 Energy
@@ -9,10 +9,10 @@ Energy
     closure by ~15 %. Burning moves mass from the unburned composition to the equilibrium products at
     constant U, which releases the heat of reaction (dQ_in) with the real, dissociated products; recombination
     during expansion returns the dissociation energy. The mean temperature follows from U by Newton on the
-    lumped NASA-7 polynomial, and P = N R T / V. Fixed-step RK4 in crank angle (physics.md §13).
+    lumped NASA-7 polynomial, and P = N R T / V. Fixed-step RK4 in crank angle (docs/physics.md §13).
 Zones
     Unburned gas is compressed isentropically (real c_p) from the spark-time mean state; the burned-zone
-    temperature follows from the volume constraint P V = R [N_u (1-x_b) T_u + N_b x_b T_b] (physics.md §5a).
+    temperature follows from the volume constraint P V = R [N_u (1-x_b) T_u + N_b x_b T_b] (docs/physics.md §5a).
     Burned-gas elements: the charge is split into ``n_slices`` equal-mass elements, each born at the
     constant-pressure adiabatic flame temperature of the unburned gas when x_b crosses its mid-point,
     then compressed/expanded isentropically and rescaled by one common factor to the energy-consistent

@@ -2,7 +2,7 @@
 
 - Displaced volume V_d = pi/4 B^2 S, clearance volume V_c = V_d/(r_c - 1) (Heywood eqs. 2.4, 2.6).
 - Crank speed omega = 2 pi N/60 and mean piston speed S_p = 2 S N/60 (Heywood eq. 2.2).
-- Woschni gas velocity with swirl (physics.md §7): C1 = 2.28 + 0.308 v_swirl/S_p, v_swirl = R_s omega B/2, so the
+- Woschni gas velocity with swirl (docs/physics.md §7): C1 = 2.28 + 0.308 v_swirl/S_p, v_swirl = R_s omega B/2, so the
   C1 S_p term of :func:`pmodes.engine.heat_transfer.woschni_coefficient_w_per_m2_k` gets the speed
   S_p (1 + 0.308 R_s pi B/(2 S)/2.28).
 """

@@ -1,4 +1,5 @@
-"""Burned-gas elements and their NO and CO kinetics (Lavoie-Heywood-Keck; Heywood §11.2.3; physics.md §5a, §9-10).
+"""Burned-gas elements and their NO and CO kinetics (Lavoie-Heywood-Keck; Heywood §11.2.3;
+docs/physics.md §5a, §9-10).
 
 - Birth: the charge is split into ``n_slices`` equal-mass elements; element k is born when x_b crosses its
   mid-point (k + 1/2)/n_slices, at the constant-pressure adiabatic flame temperature of the unburned gas
@@ -39,7 +40,7 @@ from pmodes.thermo.equilibrium import equilibrium_track_tol, predict_state
 from pmodes.thermo.species import I_CO, I_N, I_NO, I_O2, I_OH, MOLAR_MASS_KG_PER_MOL, R_J_PER_MOL_K
 
 DEG = math.pi / 180.0
-# CO kinetics stop below CO_FREEZE_K: engine-out CO freezes at 1700-1800 K (physics.md §10; the radicals stay
+# CO kinetics stop below CO_FREEZE_K: engine-out CO freezes at 1700-1800 K (docs/physics.md §10; the radicals stay
 # super-equilibrium below, which the equilibrium-radical rate model cannot represent).
 CO_FREEZE_K = 1800.0
 # NO chemistry stops below this element temperature (its rates fall by > 1e4 below 2000 K). An element born

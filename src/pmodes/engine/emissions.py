@@ -3,11 +3,11 @@
 - NO: extended Zeldovich mechanism (Lavoie, Heywood & Keck 1970; Heywood eq. 11.8) with N, O2, OH, NO at
   their equilibrium values and GRI-Mech 3.0 rate constants. With alpha = [NO]/[NO]_e: d[NO]/dt = 2 R1 (1 - alpha^2) / (1 + alpha R1/(R2 + R3)). Each
   sub-step is backward Euler in alpha, whose positive root is unconditionally stable and monotone
-  (physics.md §9).
+  (docs/physics.md §9).
 - CO: CO + OH = CO2 + H and CO + O2 = CO2 + O (Newhall 1969; Heywood §11.3), linear in [CO], so the exact
-  exponential relaxation towards [CO]_e is used (physics.md §10). k1 from GRI-Mech 3.0.
+  exponential relaxation towards [CO]_e is used (docs/physics.md §10). k1 from GRI-Mech 3.0.
 - HC: the crevice mass at peak pressure, m_cr = p_max V_cr M_u/(R T_wall), escapes the flame; a fraction
-  escapes the cylinder and a fraction of that is oxidised after the flame (physics.md §11).
+  escapes the cylinder and a fraction of that is oxidised after the flame (docs/physics.md §11).
 
 Concentrations are in mol/cm^3 and rate constants in cm^3/(mol s), as tabulated in the sources.
 """

@@ -1,6 +1,6 @@
 """Exhaust-valve opening (EVO): the closed cycle's energy books, blowdown and the exhaust-port state.
 
-- Energy books (physics.md §13): the formation energy (u at 298.15 K) of the charge at IVC minus that of the
+- Energy books (docs/physics.md §13): the formation energy (u at 298.15 K) of the charge at IVC minus that of the
   contents at EVO is the heat released; the absolute energy change minus it is the sensible change, and
   heat released - work - wall heat - sensible change, over the fuel energy, is the closure error.
 - Blowdown: isentropic expansion from the EVO state to the exhaust pressure with gamma = c_p/(c_p - R) of
@@ -46,7 +46,7 @@ from pmodes.thermo.species import I_FUEL, R_J_PER_MOL_K, T_REF_K
 
 # Exhaust-port heat loss: T_exh = T_w + (T_port - T_w) exp(-NTU), NTU = NTU_rated (mdot_rated/mdot)^0.4.
 # A pure h ~ mdot^0.8 film would give 0.2; 0.4 also covers the longer residence and conduction at low flow,
-# calibrated to the idle / city / WOT manifold temperatures of physics.md §14.
+# calibrated to the idle / city / WOT manifold temperatures of docs/physics.md §14.
 PORT_NTU_FLOW_EXPONENT = 0.4
 
 

@@ -4,7 +4,7 @@
   each element 1/n_slices of the charge mass.
 - HC: the crevice gas at peak pressure (:func:`pmodes.engine.emissions.crevice_unburned_fraction`), of which
   HC_ESCAPE_FRACTION leaves the cylinder and HC_POST_OXIDATION_FRACTION of that is oxidised after the flame,
-  leaving HC_OXIDATION_CO_YIELD of its carbon as CO (Heywood §11.3-11.4; physics.md §11). CI: crevice gas is
+  leaving HC_OXIDATION_CO_YIELD of its carbon as CO (Heywood §11.3-11.4; docs/physics.md §11). CI: crevice gas is
   air (the fuel is injected into the bowl), CI_CREVICE_FUEL_SHARE of it carries unburned fuel.
 - CO2 by carbon balance; soot (CI) from :func:`pmodes.engine.soot.cylinder_soot_step`.
 - Mass flows: only the fresh charge leaves (the residual stays), with the composition of the whole charge.

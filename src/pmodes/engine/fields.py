@@ -72,7 +72,7 @@ PARAM_FIELDS = (
     "flame_mixing_deg",  # e-folding crank angle of the dilution of diffusion-flame gas by excess air
     "soot_formation_coefficient",  # Hiroyasu A_f [1/(s bar^0.5)]
     "turbine_back_pressure_ratio",  # exhaust-manifold pressure >= this x inlet pressure (0: off)
-    "swirl_ratio",  # in-cylinder swirl / crank speed; raises Woschni's C1 (physics.md §7); 0 for the SI preset
+    "swirl_ratio",  # in-cylinder swirl / crank speed; raises Woschni's C1 (docs/physics.md §7); 0 for the SI preset
 )
 N_PARAMS = len(PARAM_FIELDS)
 

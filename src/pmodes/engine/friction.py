@@ -1,8 +1,8 @@
-"""Friction mean effective pressure correlations (physics.md §12).
+"""Friction mean effective pressure correlations (docs/physics.md §12).
 
 - SI: Barnes-Moss as reproduced by Heywood (1988) eq. 13.15, tfmep[bar] = 0.97 + 0.15 (N/1000) + 0.05 (N/1000)^2.
 - CI: Chen & Flynn (SAE 650733), fmep[bar] = C0 + C1 p_max[bar] + C2 S_p + C3 S_p^2 with S_p the mean piston
-  speed [m/s]. Constants: the common starting values of physics.md §12 (C0 0.14-0.4, C1 0.005, C2 0.09-0.16,
+  speed [m/s]. Constants: the common starting values of docs/physics.md §12 (C0 0.14-0.4, C1 0.005, C2 0.09-0.16,
   C3 0-9e-4): C0 = 0.4 bar (the upper end: it carries the common-rail high-pressure pump, ~1-2 kW), C1 = 0.005,
   C2 = 0.09 bar s/m, C3 = 9e-4 bar s^2/m^2 (FMEP ~1.2 bar at 1,500 rpm part load, ~2.3 bar at 4,000 rpm
   full load).

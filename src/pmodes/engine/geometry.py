@@ -1,4 +1,4 @@
-"""Slider-crank geometry of a reciprocating engine (Heywood 1988, ch. 2; physics.md §3).
+"""Slider-crank geometry of a reciprocating engine (Heywood 1988, ch. 2; docs/physics.md §3).
 
 Crank angle theta is measured from firing TDC, so intake-valve closing is negative and exhaust-valve
 opening positive. Volumes and areas use the analytic forms, never finite differences.
@@ -141,7 +141,7 @@ class EngineGeometry:
         )
 
 
-# Default "2 L passenger-car SI" engine of physics.md §3: 4 cylinders, B = S = 86 mm (1.998 L),
+# Default "2 L passenger-car SI" engine of docs/physics.md §3: 4 cylinders, B = S = 86 mm (1.998 L),
 # l = 143.5 mm, r_c = 10.5, IVC 40 deg ABDC, EVO 50 deg BBDC, T_wall 420 K, port fuel injection.
 SI_2L_4CYL_PFI = EngineGeometry(
     name="si-2.0L-4cyl-pfi",

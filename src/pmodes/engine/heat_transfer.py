@@ -1,4 +1,4 @@
-"""Wall heat transfer: Woschni (SAE 670931) and Hohenberg (SAE 790825) correlations (physics.md §7)."""
+"""Wall heat transfer: Woschni (SAE 670931) and Hohenberg (SAE 790825) correlations (docs/physics.md §7)."""
 
 from __future__ import annotations
 

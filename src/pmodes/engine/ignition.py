@@ -3,7 +3,7 @@
 - SI (and any motored point): combustion starts at the spark, theta_0 = -spark advance; the Wiebe burn
   duration follows at the spark from the unburned state and the laminar flame speed with the dilution of
   residual + 1.35 x the fresh charge's water mole fraction (:func:`pmodes.engine.combustion.burn_duration_deg`;
-  physics.md §6). The burned-gas elements are born from the whole charge.
+  docs/physics.md §6). The burned-gas elements are born from the whole charge.
 - CI (docs/diesel.md; :mod:`pmodes.engine.ci_combustion`): the ``spark_advance_deg_btdc`` input is the start of
   injection; combustion starts one Hardenberg-Hase delay later (at the TDC state of a polytropic compression
   from IVC), with the Watson premixed fraction and a diffusion duration growing with the injection duration.
@@ -148,7 +148,7 @@ def ci_burn(inputs, params, table, cylinder, fresh, charge):
 @njit_inline
 def si_burn_duration_deg(inputs, params, fresh, charge, t_k, p_pa):
     """SI Wiebe duration [deg] from the unburned state (t_k, p_pa) at the spark."""
-    # water mole fraction of the fresh charge, weighted (physics.md §6)
+    # water mole fraction of the fresh charge, weighted (docs/physics.md §6)
     x_h2o_fresh = (fresh.m_water / MOLAR_MASS_KG_PER_MOL[I_H2O]) / charge.n_u_total_with_fuel
     dilution = charge.x_res + 1.35 * x_h2o_fresh
     return burn_duration_deg(inputs[INP_RPM], fresh.phi, t_k, p_pa, dilution, params[PAR_FLAME_PHI_M],

@@ -1,4 +1,4 @@
-"""Indicated, pumping, friction and brake performance of the cycle (Heywood ch. 2; physics.md §12).
+"""Indicated, pumping, friction and brake performance of the cycle (Heywood ch. 2; docs/physics.md §12).
 
 - Gross indicated work: the closed-cycle integral IVC -> EVO plus the two strokes' shares outside it: intake
   BDC -> IVC at the mean of the inlet and IVC pressures, and EVO -> BDC blowdown as a linear pressure fall

@@ -1,4 +1,4 @@
-"""Diesel soot: Hiroyasu formation and Nagle-Strickland-Constable oxidation (physics.md §11).
+"""Diesel soot: Hiroyasu formation and Nagle-Strickland-Constable oxidation (docs/physics.md §11).
 
 - Formation (Hiroyasu & Kadota, SAE 760129): dm_sf/dt = A_f m_fg p^0.5 exp(-E_sf/(R T)), with m_fg the fuel
   vapour injected but not yet burned [kg], p in bar, E_sf = 12,500 cal/mol; A_f [1/(s bar^0.5)] is calibrated

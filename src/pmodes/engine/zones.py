@@ -1,4 +1,4 @@
-"""The unburned and burned zones of the burning charge (physics.md §5a).
+"""The unburned and burned zones of the burning charge (docs/physics.md §5a).
 
 - Unburned end gas: compressed isentropically with its real c_p from the spark-time mean state (midpoint rule
   in ln T: T_u,new = T_u (p_new/p)^(R/c_p(T_u))).
