@@ -12,8 +12,22 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sys
 
 COMMAND_MODULES = ("pmodes.engine.cli", "pmodes.drive.cli", "pmodes.campaign.cli")
+
+
+def report_user_errors(command: str, run, args) -> int:
+    """``run(args)``, with an error in the user's input (a bad value, an unknown name, an unreadable file, an
+    operating point the engine cannot simulate) printed as one line ``pmodes COMMAND: message``; exit status 2."""
+    from pmodes.engine import SimulationError
+
+    try:
+        return run(args)
+    except (ValueError, KeyError, OSError, SimulationError) as exc:
+        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"pmodes {command}: {message}", file=sys.stderr)
+        return 2
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -19,7 +19,6 @@ import csv
 import json
 import math
 import re
-import sys
 
 SUMMARY_KEYS = ("distance_km", "fuel_kg", "fuel_l_per_100km", "mpg", "co2_g_per_km", "no_g_per_km", "co_g_per_km",
                 "hc_g_per_km", "soot_g_per_km", "duration_s", "torque_limited_s", "fuel_cutoff_s")
@@ -111,14 +110,9 @@ def plot_series(result, path) -> None:
 
 
 def run(args) -> int:
-    from pmodes.engine import SimulationError
+    from pmodes.cli import report_user_errors
 
-    try:
-        return _run(args)
-    except (ValueError, KeyError, OSError, SimulationError) as exc:
-        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"pmodes drive: {message}", file=sys.stderr)
-        return 2
+    return report_user_errors("drive", _run, args)
 
 
 #: Command-line options that set DriveSettings fields of the same name.

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 
 
 def add_parser(subparsers) -> None:
@@ -56,14 +55,9 @@ INPUT_FLAGS = (
 
 
 def run(args) -> int:
-    from pmodes.engine import SimulationError
+    from pmodes.cli import report_user_errors
 
-    try:
-        return _run(args)
-    except (ValueError, KeyError, OSError, SimulationError) as exc:
-        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"pmodes cycle: {message}", file=sys.stderr)
-        return 2
+    return report_user_errors("cycle", _run, args)
 
 
 def _engine(args):
