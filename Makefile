@@ -20,9 +20,11 @@ run: $(STAMP)
 cycle: $(STAMP)
 	$(PY) -m pmodes cycle --rpm 2000 --inlet-pressure-kpa 50
 
-# MLflow UI on 127.0.0.1 over the same store the runs write to
+# MLflow UI on 127.0.0.1 over the same store the runs write to (make ui PORT=5001 UI_WORKERS=2)
+PORT ?= 5000
+UI_WORKERS ?= 1
 ui: $(STAMP)
-	$(PY) -m mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlruns/mlflow.db --default-artifact-root $(CURDIR)/mlruns/artifacts --host 127.0.0.1 --port 5000
+	$(PY) -m mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlruns/mlflow.db --default-artifact-root $(CURDIR)/mlruns/artifacts --host 127.0.0.1 --port $(PORT) --workers $(UI_WORKERS)
 
 # Execute the figure notebooks headless (they read MLflow only; PNG + PDF under figures/)
 figures: $(STAMP)
