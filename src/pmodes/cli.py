@@ -17,14 +17,16 @@ import sys
 COMMAND_MODULES = ("pmodes.engine.cli", "pmodes.drive.cli", "pmodes.campaign.cli")
 
 
-def report_user_errors(command: str, run, args) -> int:
-    """``run(args)``, with an error in the user's input (a bad value, an unknown name, an unreadable file, an
-    operating point the engine cannot simulate) printed as one line ``pmodes COMMAND: message``; exit status 2."""
-    from pmodes.engine import SimulationError
+#: Errors in the user's input every command reports as one line: a bad value, an unknown name, an unreadable file.
+USER_ERRORS = (ValueError, KeyError, OSError)
 
+
+def report_user_errors(command: str, run, args, errors=USER_ERRORS) -> int:
+    """``run(args)``, with the ``errors`` of the user's input printed as one line ``pmodes COMMAND: message``
+    and exit status 2 (commands add their own, e.g. the engine's SimulationError)."""
     try:
         return run(args)
-    except (ValueError, KeyError, OSError, SimulationError) as exc:
+    except errors as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"pmodes {command}: {message}", file=sys.stderr)
         return 2

@@ -41,46 +41,41 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from pmodes.campaign import (
-        CampaignConfigError,
-        CaseOptions,
-        StoreError,
-        build_dataset,
-        estimate_campaign,
-        list_datasets,
-        load_config,
-        select,
-    )
-    from pmodes.campaign.runner import CampaignError, resolve_simulator
+    from pmodes.campaign import StoreError
+    from pmodes.campaign.runner import CampaignError
+    from pmodes.cli import USER_ERRORS, report_user_errors
 
-    try:
-        _check_counts(args)
-        config = _config(args, load_config)
-        if args.list:
-            sizes = {name: len(select(name, config)) for name in list_datasets(config)}
-            print(json.dumps(sizes) if args.json else "\n".join(f"{k:14s} {v:7d} cases" for k, v in sizes.items()))
-            return 0
-        simulate_fn = resolve_simulator(args.simulator) if args.simulator else None
-        options = CaseOptions(duration_s=args.duration_s)
-        if args.estimate:
-            if args.dataset is not None:
-                select(args.dataset, config)
-            result = estimate_campaign(cores=args.workers if args.cores is None else args.cores,
-                                       sample_cases=2 if args.limit is None else args.limit,
-                                       simulate_fn=simulate_fn, config=config, options=options,
-                                       dataset=args.dataset or "train-data-1")
-            print(json.dumps(result, indent=1) if args.json else _estimate_text(result))
-            return 0
-        if not args.dataset or not args.out:
-            print("pmodes campaign: --dataset and --out are required (or --estimate / --list)", file=sys.stderr)
-            return 2
-        path = build_dataset(args.dataset, args.out, executor=args.executor, workers=args.workers,
-                             limit=args.limit, quiet=args.quiet, simulate_fn=simulate_fn, config=config,
-                             options=options)
-    except (CampaignConfigError, StoreError, CampaignError, ValueError, KeyError, OSError) as exc:
-        message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"pmodes campaign: {message}", file=sys.stderr)
+    # CampaignConfigError is a ValueError, so USER_ERRORS covers it
+    return report_user_errors("campaign", _run, args, USER_ERRORS + (StoreError, CampaignError))
+
+
+def _run(args) -> int:
+    from pmodes.campaign import CaseOptions, build_dataset, estimate_campaign, list_datasets, load_config, select
+    from pmodes.campaign.runner import resolve_simulator
+
+    _check_counts(args)
+    config = _config(args, load_config)
+    if args.list:
+        sizes = {name: len(select(name, config)) for name in list_datasets(config)}
+        print(json.dumps(sizes) if args.json else "\n".join(f"{k:14s} {v:7d} cases" for k, v in sizes.items()))
+        return 0
+    simulate_fn = resolve_simulator(args.simulator) if args.simulator else None
+    options = CaseOptions(duration_s=args.duration_s)
+    if args.estimate:
+        if args.dataset is not None:
+            select(args.dataset, config)
+        result = estimate_campaign(cores=args.workers if args.cores is None else args.cores,
+                                   sample_cases=2 if args.limit is None else args.limit,
+                                   simulate_fn=simulate_fn, config=config, options=options,
+                                   dataset=args.dataset or "train-data-1")
+        print(json.dumps(result, indent=1) if args.json else _estimate_text(result))
+        return 0
+    if not args.dataset or not args.out:
+        print("pmodes campaign: --dataset and --out are required (or --estimate / --list)", file=sys.stderr)
         return 2
+    path = build_dataset(args.dataset, args.out, executor=args.executor, workers=args.workers,
+                         limit=args.limit, quiet=args.quiet, simulate_fn=simulate_fn, config=config,
+                         options=options)
     print(path)
     return 0
 

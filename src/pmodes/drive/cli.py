@@ -110,9 +110,10 @@ def plot_series(result, path) -> None:
 
 
 def run(args) -> int:
-    from pmodes.cli import report_user_errors
+    from pmodes.cli import USER_ERRORS, report_user_errors
+    from pmodes.engine import SimulationError
 
-    return report_user_errors("drive", _run, args)
+    return report_user_errors("drive", _run, args, USER_ERRORS + (SimulationError,))
 
 
 #: Command-line options that set DriveSettings fields of the same name.

@@ -55,9 +55,10 @@ INPUT_FLAGS = (
 
 
 def run(args) -> int:
-    from pmodes.cli import report_user_errors
+    from pmodes.cli import USER_ERRORS, report_user_errors
+    from pmodes.engine import SimulationError
 
-    return report_user_errors("cycle", _run, args)
+    return report_user_errors("cycle", _run, args, USER_ERRORS + (SimulationError,))
 
 
 def _engine(args):
