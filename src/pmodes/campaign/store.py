@@ -635,9 +635,10 @@ def merge(out_path: Path, parts: Path, cases, root_attrs: dict) -> dict:
 
 
 def _digest_of(values, units) -> str:
+    """The digest of one dataset's values held in memory (as :func:`verify_dataset` computes it block-wise)."""
     values = np.asarray(values)
     hasher = _DataHasher(_dtype_tag(values.dtype), values.shape, units)
-    hasher.update(values)
+    hasher.update(values.ravel())
     return hasher.hexdigest()
 
 
@@ -733,7 +734,7 @@ def read_dataset(path, verify: bool = True) -> tuple[dict[str, np.ndarray], dict
             for name in _datasets(f):
                 ds = f[name]
                 values = ds.asstr()[()] if h5py.check_string_dtype(ds.dtype) is not None else ds[()]
-                raw[name] = (values, str(ds.attrs.get("units", "")), ds.dtype)
+                raw[name] = (values, str(ds.attrs.get("units", "")))
             root = dict(f.attrs.items())
             order = {group: list(f[group].keys()) for group in ("points", "cases") if group in f}
     except StoreError:
@@ -741,11 +742,7 @@ def read_dataset(path, verify: bool = True) -> tuple[dict[str, np.ndarray], dict
     except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:
         raise _unreadable(path, exc) from exc
     if verify:
-        digests = {}
-        for name, (values, units, dtype) in raw.items():
-            hasher = _DataHasher(_dtype_tag(dtype), np.shape(values), units)
-            hasher.update(np.ravel(values))
-            digests[name] = hasher.hexdigest()
+        digests = {name: _digest_of(values, units) for name, (values, units) in raw.items()}
         if _combine(root, digests) != str(root[CHECKSUM_ATTR]):
             raise _mismatch(path)
     try:
