@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass
 
-import numpy as np
-
 from pmodes.drive.nominal import NOMINAL
+from pmodes.engine.api import check_number
 from pmodes.thermo.humidity import saturation_pressure_pa
 from pmodes.vehicle import SHIFT_MODES
 
@@ -16,9 +13,7 @@ __all__ = ["DriveSettings"]
 
 
 def _check_range(name, value, lower, upper):
-    if not (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-            and math.isfinite(value) and lower <= value <= upper):
-        raise ValueError(f"DriveSettings.{name} = {value!r} is not allowed: expected a number in [{lower}, {upper}]")
+    check_number(f"DriveSettings.{name}", value, lower, upper, f"expected a number in [{lower}, {upper}]")
 
 
 @dataclass(frozen=True)

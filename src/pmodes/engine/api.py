@@ -12,7 +12,7 @@ import numpy as np
 
 from pmodes.engine import cycle
 from pmodes.engine.fields import TR_THETA_DEG_ATDC
-from pmodes.engine.geometry import SI_2L_4CYL_PFI, EngineGeometry
+from pmodes.engine.geometry import SI_2L_4CYL_PFI, EngineGeometry, is_finite_number
 from pmodes.engine.mixture import check_common_midpoint
 from pmodes.thermo.fuel import ISO_OCTANE, Fuel
 from pmodes.thermo.species import DRY_AIR_MOLE_FRACTIONS, MOLAR_MASS_KG_PER_MOL, R_J_PER_MOL_K, species_table
@@ -92,20 +92,16 @@ def not_allowed(name: str, value, allowed: str) -> ValueError:
     return ValueError(f"{shown} is not allowed: {allowed}")
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
-
-
 def check_number(name: str, value, low: float, high: float, allowed: str) -> float:
     """``value`` if it is a finite number within [low, high], else :func:`not_allowed`."""
-    if not (_is_number(value) and low <= value <= high):
+    if not (is_finite_number(value) and low <= value <= high):
         raise not_allowed(name, value, allowed)
     return value
 
 
 def check_integer(name: str, value, low: int = 1, high: int | None = None) -> int:
     """``value`` as an int if it is a whole number within [low, high] (never truncated), else :func:`not_allowed`."""
-    if not (_is_number(value) and value == int(value) and low <= value and (high is None or value <= high)):
+    if not (is_finite_number(value) and value == int(value) and low <= value and (high is None or value <= high)):
         raise not_allowed(name, value, f"an integer >= {low}" if high is None else f"an integer {low}-{high}")
     return int(value)
 
@@ -222,7 +218,7 @@ def check_input(name: str, value, input_name: str, scale: float = 1.0, unit: str
     """Refuse a scalar given in another unit (``value * scale`` is in :data:`INPUT_LIMITS`' unit) under ``name``,
     e.g. a command-line flag, saying what is allowed in that unit."""
     lower, inclusive, upper, _ = INPUT_LIMITS[input_name]
-    si = value * scale if _is_number(value) else math.nan
+    si = value * scale if is_finite_number(value) else math.nan
     if math.isfinite(si) and (si >= lower if inclusive else si > lower) and (upper is None or si <= upper):
         return
     low = f"{lower / scale:g}"

@@ -22,13 +22,14 @@ MAX_CYLINDERS = 16
 LITRES_PER_CYLINDER = (0.05, 2.5)
 
 
-def _is_real(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+def is_finite_number(value) -> bool:
+    """A finite real number (not a bool, not NaN or infinite): what every numeric option must be."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
 
 
 def cylinders_ok(n_cylinders) -> bool:
     """Whether :meth:`EngineGeometry.scaled` allows this cylinder count (a whole number, never truncated)."""
-    return (_is_real(n_cylinders) and math.isfinite(n_cylinders) and n_cylinders == int(n_cylinders)
+    return (is_finite_number(n_cylinders) and n_cylinders == int(n_cylinders)
             and 1 <= n_cylinders <= MAX_CYLINDERS)
 
 
@@ -39,7 +40,7 @@ def cylinders_allowed() -> str:
 def displacement_ok(displacement_l, n_cylinders: int) -> bool:
     """Whether :meth:`EngineGeometry.scaled` allows this displacement [L] for ``n_cylinders``."""
     low, high = LITRES_PER_CYLINDER
-    return _is_real(displacement_l) and low <= round(displacement_l / n_cylinders, 12) <= high  # NaN fails
+    return is_finite_number(displacement_l) and low <= round(displacement_l / n_cylinders, 12) <= high
 
 
 def displacement_allowed(n_cylinders: int) -> str:
