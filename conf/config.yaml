@@ -24,6 +24,12 @@ objective: test_1a/mape/mean  # the metric run() returns (what a sweeper minimis
 validation:                # validation cases split off the training cases (whole cases, seed.validation)
   fraction: null           # share of the training cases held out as the `val` set; null = none
   only: false              # true: build and evaluate no test set (a hyper-parameter search chooses on val only)
+uncertainty:               # beyond the paper: 90 % intervals and the out-of-range flag (experiments.trust)
+  enabled: false           # true needs validation.fraction: both are calibrated on validation cases only
+  level: 0.9               # interval coverage -> <set>/coverage90/<output>
+  domain_quantile: 0.99    # input-distance threshold: this quantile of the validation points' distances
+  spread_quantile: 0.99    # ensemble-spread threshold, per output, same rule
+  n_neighbors: 5           # neighbours of the input distance
 
 hydra:
   job:

@@ -30,7 +30,6 @@ Metric names: ``<test set>/<metric>/<output>`` (``test_1a/mape/no_ppm``), ``<tes
 
 from __future__ import annotations
 
-import copy
 import logging
 import sys
 import time
@@ -88,13 +87,15 @@ def _flat(prefix: str, table, timing) -> dict[str, float]:
     return out
 
 
-def _predictions_csv(test: datasets.ModelData, y_pred: np.ndarray) -> str:
+def _predictions_csv(test: datasets.ModelData, y_pred: np.ndarray, extra: dict | None = None) -> str:
+    """Observed and predicted outputs per row; ``extra``: more columns (``in_range``, interval bounds)."""
     import pandas as pd
 
     frame = {"case_id": test.case_id}
     for j, name in enumerate(test.targets):
         frame[f"observed_{name}"] = test.y[:, j]
         frame[f"predicted_{name}"] = y_pred[:, j]
+    frame.update(extra or {})
     return pd.DataFrame(frame).to_csv(index=False)
 
 
@@ -324,12 +325,18 @@ def run(cfg) -> float:
                                        tables, predictions)
             metrics.update(extra)
 
+        trusted, columns = None, {}
+        if (cfg.get("uncertainty") or {}).get("enabled"):
+            trusted, columns = _trust(cfg, model, train, val, predictions, seeds, metrics)
+
         mlflow.log_metrics(metrics)
         for label, (test, y_pred) in predictions.items():
-            mlflow.log_text(_predictions_csv(test, y_pred), f"predictions/{label}.csv")
+            mlflow.log_text(_predictions_csv(test, y_pred, columns.get(label)), f"predictions/{label}.csv")
         some = next(iter(predictions.values()), None)
         X_sig = train.X if some is None else some[0].X
         _log_model(model, "model", X_sig, model.predict(X_sig[:5]), inputs, targets)
+        if trusted is not None:
+            _log_model(trusted, "model_trusted", X_sig, trusted.predict(X_sig[:5]), inputs, targets)
         if adapted is not None:
             _log_steps(adapted, prefix="transfer/")
             _log_model(adapted, "model_adapted", X_sig, adapted.predict(X_sig[:5]), inputs, targets)
@@ -355,6 +362,22 @@ def run(cfg) -> float:
         mlflow.end_run(status=status)
 
 
+def _trust(cfg, model, train, val, predictions, seeds, metrics):
+    """Calibrate intervals and the range flag on ``val``; score every evaluated set but the adapted ones."""
+    from experiments import trust
+
+    t0 = time.perf_counter()
+    trusted = trust.calibrate(model, train, val, cfg.uncertainty, seeds["validation"])
+    metrics["uncertainty/calibrate_time_s"] = time.perf_counter() - t0
+    columns = {}
+    for label, (test, _) in predictions.items():
+        if "_adapted" in label:
+            continue  # the intervals and the flag belong to the model they were calibrated for
+        values, columns[label] = trust.score(trusted, test, label)
+        metrics.update(values)
+    return trusted, columns
+
+
 def split_adaptation(data: datasets.ModelData, adapt_cases: int, name: str = "the transfer dataset"):
     """(adaptation, held-out) parts of ``data``: its first ``adapt_cases`` whole cases, and all the others.
 
@@ -370,10 +393,16 @@ def split_adaptation(data: datasets.ModelData, adapt_cases: int, name: str = "th
 
 
 def _transfer(cfg, model, train, ref, inputs, targets, seeds, tables, predictions):
-    """Adapt ``model`` to ``transfer.dataset``: its first ``adapt_cases`` cases; evaluate on the others."""
-    import mlflow
-    from sklearn.base import clone
+    """Adapt ``model`` to ``transfer.dataset``: its first ``adapt_cases`` cases; evaluate on the others.
 
+    ``transfer.method = select`` adapts with every variant of ``transfer.variants`` (each logged as
+    ``<name>_adapted_<variant>/...``) and keeps, as ``<name>_adapted``, the one with the lowest mean MAPE on
+    the held-out stretch of the adaptation cycle (:mod:`experiments.adaptation`).
+    """
+    import mlflow
+    from omegaconf import OmegaConf
+
+    from experiments import adaptation
     from surrogate.timing import time_fit
 
     transfer = cfg.transfer
@@ -388,26 +417,44 @@ def _transfer(cfg, model, train, ref, inputs, targets, seeds, tables, prediction
     predictions[label] = (held_out, timing.y_pred)
     metrics.update(_flat(label, tables[label], timing))
 
-    method = str(transfer.method)
-    if method == "auto":
-        method = "finetune" if hasattr(model, "fit_transfer") else "retrain"
-    if method == "finetune":
-        if not hasattr(model, "fit_transfer"):
-            raise ValueError(f"transfer.method=finetune needs a model with fit_transfer; {type(model).__name__} "
-                             "has none (use auto or retrain)")
-        adapted = copy.deepcopy(model)
-        t0 = time.perf_counter()
-        adapted.fit_transfer(adapt.X, adapt.y, freeze=tuple(transfer.freeze), epochs=transfer.epochs,
-                             batch_size=transfer.batch_size, learning_rate=transfer.learning_rate,
-                             random_state=seeds["transfer"])
-        fit_s = time.perf_counter() - t0
-    elif method == "retrain":
-        adapted = clone(model)
-        fit_s = time_fit(adapted, np.vstack([train.X, adapt.X]), np.vstack([train.y, adapt.y])).fit_s
+    fit_data, holdout = adaptation.split_cycle(adapt, transfer.get("holdout_fraction"))
+    plain = OmegaConf.to_container(transfer, resolve=True)
+    if str(transfer.method) == "select":
+        variants = plain.get("variants") or {}
+        if not variants:
+            raise ValueError("transfer.method=select needs transfer.variants ({name: {method, ...}})")
+        if holdout is None:
+            raise ValueError("transfer.method=select needs transfer.holdout_fraction (the stretch it chooses on)")
     else:
-        raise ValueError(f"transfer.method must be auto, finetune or retrain; got {method!r}")
-    mlflow.log_params({"transfer.resolved_method": method, "transfer.adapt_points": len(adapt.X),
-                       "transfer.held_out_cases": len(ids) - k})
+        variants = {"": {key: plain.get(key) for key in adaptation.VARIANT_KEYS}}
+
+    def fit_fn(estimator, X, y):
+        return time_fit(estimator, X, y)
+
+    results = {}
+    for name, variant in variants.items():
+        adapted, fit_s, method = adaptation.adapt(model, variant, fit_data, holdout, train, seeds["transfer"], fit_fn)
+        score = adaptation.holdout_mape(adapted, holdout) if holdout is not None else float("nan")
+        results[name] = (adapted, fit_s, method, score)
+        if name:
+            tag = f"{label}_adapted_{name}"
+            table, timing = evaluate(adapted, held_out)
+            tables[tag] = table
+            metrics.update(_flat(tag, table, timing))
+            metrics[f"transfer/{name}/holdout_mape_mean"] = score
+            metrics[f"transfer/{name}/fit_time_s"] = fit_s
+            print(f"adaptation variant {name}: held-out stretch mean MAPE {score:.3f} % ({fit_s:.1f} s)", flush=True)
+    chosen = min(results, key=lambda n: results[n][3]) if len(results) > 1 else next(iter(results))
+    adapted, fit_s, method, score = results[chosen]
+    params = {"transfer.resolved_method": method, "transfer.adapt_points": len(fit_data.X),
+              "transfer.held_out_cases": len(ids) - k}
+    if holdout is not None:
+        params["transfer.holdout_points"] = len(holdout.X)
+        metrics["transfer/holdout_mape_mean"] = score
+    if chosen:
+        params["transfer.chosen_variant"] = chosen
+        mlflow.set_tag("maltese.transfer_variant", chosen)
+    mlflow.log_params(params)
     name = f"{label}_adapted"
     tables[name], timing = evaluate(adapted, held_out)
     predictions[name] = (held_out, timing.y_pred)

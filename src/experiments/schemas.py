@@ -48,6 +48,12 @@ class TransferConfig:
     epochs: Optional[int] = None  # None = the model's own
     batch_size: Optional[int] = None
     learning_rate: Optional[float] = None
+    # Beyond the paper (experiments.adaptation): L2-SP toward the pretrained weights, early stopping on the
+    # held-out last stretch of the adaptation cycle, and method=select over named variants chosen on that stretch
+    anchor_strength: float = 0.0
+    early_stopping_patience: Optional[int] = None
+    holdout_fraction: Optional[float] = None  # last share of each adaptation case's seconds, never trained on
+    variants: Optional[dict] = None  # method=select: {name: {method, freeze, epochs, ...}}
 
 
 def register_schemas() -> None:

@@ -282,7 +282,7 @@ class DNNRegressor(ScaledRegressor):
         return line
 
     def _train(self, net, Xs, ys, epochs, batch_size, lr, generator, validation=None, early=False, val_data=None,
-               what="DNN"):
+               what="DNN", patience=None, anchor_strength=0.0):
         import lightning as L  # imported on use: predicting with a fitted model needs no Lightning
 
         from surrogate.models.batches import ShuffledChunks
@@ -294,11 +294,14 @@ class DNNRegressor(ScaledRegressor):
         lines = self.progress == "epoch" and not self.verbose
         bar = bool(self.verbose) or self.progress == "bar"
         # the manual backend's backpropagation is written for ReLU; other activations go through autograd
-        backend = self.backend if str(self.activation) == "relu" else "autograd"
+        backend = self.backend if str(self.activation) == "relu" and not anchor_strength else "autograd"
+        if patience is None and early:
+            patience = self.early_stopping_patience
         module = MLPModule(net, lr, batch_size, backend, weight_decay=float(self.weight_decay),
                            lr_schedule=str(self.lr_schedule) if early else "constant", epochs=epochs,
-                           validation=validation, patience=self.early_stopping_patience if early else None,
-                           val_data=val_data, on_epoch_end=self._epoch_line(what) if lines else None)
+                           validation=validation, patience=patience,
+                           val_data=val_data, on_epoch_end=self._epoch_line(what) if lines else None,
+                           anchor_strength=anchor_strength)
         with _torch_threads(self.num_threads), _quiet_lightning(self.verbose):
             trainer = L.Trainer(
                 max_epochs=epochs, accelerator=self.accelerator, devices=1, logger=False,
@@ -340,7 +343,8 @@ class DNNRegressor(ScaledRegressor):
 
     # -- transfer learning ------------------------------------------------------------------------
     def fit_transfer(self, X, y, freeze=("HL0", "HL1", "HL2"), epochs=None, batch_size=None,
-                     learning_rate=None, random_state=None):
+                     learning_rate=None, random_state=None, anchor_strength=0.0, validation=None,
+                     early_stopping_patience=None):
         """Continue training the fitted network on (X, y) with the layers in ``freeze`` frozen.
 
         Frozen layers get ``requires_grad=False`` and are left bit-identical; all other layers (by default
@@ -369,11 +373,28 @@ class DNNRegressor(ScaledRegressor):
             seq = np.random.SeedSequence(self.seed_).spawn(3)[2]
         else:
             seq = _seed_sequence(random_state)
+        stop = None
+        if early_stopping_patience is not None:
+            self._positive_int("early_stopping_patience", early_stopping_patience)
+            if validation is None:
+                raise ValueError("early_stopping_patience needs validation=(X_val, y_val) rows to stop on")
+        if validation is not None:
+            Xv, yv, _ = check_X_y(validation[0], validation[1], n_features=self.n_features_in_,
+                                  n_outputs=self.n_outputs_)
+            stop = tuple(torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))
+                         for a in (self.x_scaler_._forward(Xv), self.y_scaler_._forward(self._target_forward(yv))))
+        strength = float(anchor_strength)
+        if not (strength >= 0 and np.isfinite(strength)):
+            raise ValueError(f"anchor_strength must be a non-negative number; got {anchor_strength!r}")
         for name, layer in zip(names, self.network_.layers()):
             layer.requires_grad_(name not in freeze)
         module = self._train(self.network_, self.x_scaler_._forward(X),
                              self.y_scaler_._forward(self._target_forward(y2)),
-                             epochs, batch_size, lr, _torch_generator(seq), what="DNN transfer")
+                             epochs, batch_size, lr, _torch_generator(seq), what="DNN transfer",
+                             validation=stop, patience=early_stopping_patience if stop is not None else None,
+                             anchor_strength=strength)
+        self.transfer_best_epoch_ = module.best_epoch
+        self.transfer_stop_loss_curve_ = list(module.stop_loss)
         self.frozen_layers_ = tuple(n for n in names if n in freeze)
         self.transfer_loss_curve_ = list(module.epoch_loss)
         self.transfer_epoch_wall_s_ = list(module.epoch_wall_s)

@@ -114,6 +114,20 @@ class DNNEnsemble(RegressorMixin, BaseEstimator):
         self.y_ndim_ = 1 if was_1d else 2
         return self
 
+    def fit_transfer(self, X, y, random_state=None, **kwargs):
+        """Adapt every member with ``DNNRegressor.fit_transfer(X, y, **kwargs)``, one after another.
+
+        Member k's shuffles are seeded by child k of ``SeedSequence(random_state)`` (default: each member's
+        own). The members stay independent, so the adapted ensemble's spread still measures their
+        disagreement. Returns ``self``.
+        """
+        check_is_fitted(self, "members_")
+        seeds = ([None] * len(self.members_) if random_state is None else
+                 [int(c.generate_state(1)[0] >> 1) for c in _seed_sequence(random_state).spawn(len(self.members_))])
+        for member, seed in zip(self.members_, seeds):
+            member.fit_transfer(X, y, random_state=seed, **kwargs)
+        return self
+
     def predict(self, X, return_std: bool = False):
         """Mean of the members' predictions [original units]; with ``return_std``, ``(mean, std)``.
 

@@ -60,10 +60,13 @@ class MLPModule(L.LightningModule):
 
     def __init__(self, net: MLP, learning_rate: float, batch_size: int, backend: str = "manual",
                  weight_decay: float = 0.0, lr_schedule: str = "constant", epochs: int | None = None,
-                 validation=None, patience: int | None = None, val_data=None, on_epoch_end=None):
+                 validation=None, patience: int | None = None, val_data=None, on_epoch_end=None,
+                 anchor_strength: float = 0.0):
         super().__init__()
         if backend not in ("manual", "autograd"):
             raise ValueError(f"backend must be 'manual' or 'autograd'; got {backend!r}")
+        if anchor_strength and backend != "autograd":
+            raise ValueError("anchor_strength > 0 (L2-SP) needs backend='autograd'")
         if lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}; got {lr_schedule!r}")
         self.net = net
@@ -81,6 +84,11 @@ class MLPModule(L.LightningModule):
         self.val_data = val_data
         self.val_loss: list[float] = []
         self.on_epoch_end = on_epoch_end
+        # L2-SP (Li, Grandvalet & Davoine, ICML 2018): a penalty anchor_strength * sum (w - w0)^2 over the trained
+        # parameters, w0 their values when training starts (the pretrained network), added to the MSE
+        self.anchor_strength = float(anchor_strength)
+        self._anchor = ([(p, p.detach().clone()) for p in net.parameters() if p.requires_grad]
+                        if self.anchor_strength else [])
         self._best_state = None
         self.automatic_optimization = False
         self.flat: FlatMLP | None = None
@@ -120,11 +128,15 @@ class MLPModule(L.LightningModule):
                 xb, yb = xc[s:s + bs], yc[s:s + bs]
                 opt.zero_grad(set_to_none=True)
                 loss = F.mse_loss(self.net(xb), yb)
-                self.manual_backward(loss)
+                total = loss + self._anchor_penalty() if self._anchor else loss
+                self.manual_backward(total)
                 opt.step()
                 sse.add_(loss.detach() * yb.numel())
         self._n_values += yc.numel()
         return None
+
+    def _anchor_penalty(self):
+        return self.anchor_strength * sum(((p - p0.to(p.device)) ** 2).sum() for p, p0 in self._anchor)
 
     def on_train_epoch_end(self):
         self.epoch_loss.append(float(self._sse) / max(self._n_values, 1))

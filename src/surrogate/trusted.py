@@ -1,0 +1,151 @@
+"""``TrustedSurrogate``: a fitted model with 90 % intervals and a range flag on every prediction (beyond the paper).
+
+It wraps a fitted model (any estimator; an ensemble with ``predict(X, return_std=True)`` gives intervals
+that widen where its members disagree) and calibrates, on the validation *cases* only:
+
+* the intervals (:class:`surrogate.uncertainty.ConformalIntervals`, spread-normalised split conformal);
+* the range flag ``in_range(X)``: a point is in range when both
+  - its inputs are no farther from the training inputs than the ``domain_quantile`` of the validation
+    points (:class:`surrogate.domain.InputDomain`), and
+  - (ensembles) the members' relative spread, per output over its ``spread_quantile`` on the validation
+    points, is at most 1 on every output (the members disagree where they have not been trained).
+
+Both thresholds are fixed before any test set is seen (default 0.99 each: about 1-2 % of the points of a
+case drawn like the training cases are flagged). Inputs are checked by column: a wrong number of columns,
+or NaN/inf, is refused with an error that names the column.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from sklearn.base import BaseEstimator, RegressorMixin
+
+from surrogate.domain import InputDomain
+from surrogate.uncertainty import ConformalIntervals
+
+__all__ = ["TrustedSurrogate", "check_columns"]
+
+
+def check_columns(X, feature_names) -> np.ndarray:
+    """``X`` as float64 (n, n_features) with its columns checked against ``feature_names``.
+
+    A DataFrame must hold every named column (extra ones are refused, the order is taken from the names);
+    an array must have one column per name. NaN or infinite values are refused with the column's name.
+    """
+    names = list(feature_names)
+    if hasattr(X, "columns"):
+        cols = [str(c) for c in X.columns]
+        missing = [n for n in names if n not in cols]
+        extra = [c for c in cols if c not in names]
+        if missing or extra:
+            raise ValueError(f"X columns do not match the model's inputs: missing {missing}, unexpected {extra}; "
+                             f"expected {names}")
+        X = X[names].to_numpy()
+    try:
+        arr = np.asarray(X, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"X must be numeric; could not convert it to float64 ({exc})") from None
+    if arr.ndim == 1 and arr.size == len(names):
+        arr = arr.reshape(1, -1)
+    if arr.ndim != 2 or arr.shape[1] != len(names):
+        raise ValueError(f"X must have {len(names)} columns ({', '.join(names)}); got an array of shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError("X is empty (no rows)")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row, col = (int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"X column {col} ({names[col]}) holds a non-finite value ({arr[row, col]!r}) at row {row}, "
+                         f"{int(bad[:, col].sum())} in that column; every input must be finite")
+    return arr
+
+
+class TrustedSurrogate(RegressorMixin, BaseEstimator):
+    """A fitted ``model`` with calibrated intervals and a range flag (see the module docstring).
+
+    Parameters
+    ----------
+    model : fitted estimator
+    feature_names : list of str
+        The model's input columns, in order (error messages and DataFrame inputs use them).
+    level : float
+        Interval coverage (default 0.9).
+    domain_quantile, spread_quantile : float
+        Validation-case quantiles of the input distance and of the members' relative spread (0.99).
+    n_neighbors : int
+        Neighbours of the input distance (5).
+    random_state : int or None
+        Seeds the subset of training rows the distance is computed against.
+    """
+
+    def __init__(self, model, feature_names, level=0.9, domain_quantile=0.99, spread_quantile=0.99, n_neighbors=5,
+                 random_state=None):
+        self.model = model
+        self.feature_names = feature_names
+        self.level = level
+        self.domain_quantile = domain_quantile
+        self.spread_quantile = spread_quantile
+        self.n_neighbors = n_neighbors
+        self.random_state = random_state
+
+    # -- calibration ---------------------------------------------------------------------------------
+    def calibrate(self, X_train, X_val, y_val, case_id_val=None):
+        """Set the intervals and the thresholds on the validation cases (the model is already fitted)."""
+        X_val = check_columns(X_val, self.feature_names)
+        X_train = check_columns(X_train, self.feature_names)
+        mean, std = self._mean_std(X_val)
+        self.has_spread_ = std is not None and bool(np.any(std > 0))
+        self.intervals_ = ConformalIntervals(self.level).fit(y_val, mean, std if self.has_spread_ else None,
+                                                             case_id_val)
+        self.domain_ = InputDomain(self.n_neighbors, self.domain_quantile, random_state=self.random_state)
+        self.domain_.fit(X_train, X_val)
+        if self.has_spread_:
+            self.spread_threshold_ = np.quantile(self._relative_spread(mean, std), float(self.spread_quantile), axis=0)
+            self.spread_threshold_ = np.where(self.spread_threshold_ > 0, self.spread_threshold_, np.inf)
+        self.n_features_in_ = len(self.feature_names)
+        return self
+
+    def fit(self, X, y):  # sklearn's contract; the wrapped model is fitted by its owner
+        raise TypeError("TrustedSurrogate wraps a fitted model: fit the model, then call calibrate(...)")
+
+    # -- prediction ----------------------------------------------------------------------------------
+    def _mean_std(self, X):
+        try:
+            mean, std = self.model.predict(X, return_std=True)
+        except TypeError:  # a model without a spread
+            return np.asarray(self.model.predict(X), dtype=np.float64), None
+        return np.asarray(mean, dtype=np.float64), np.asarray(std, dtype=np.float64)
+
+    @staticmethod
+    def _relative_spread(mean, std):
+        return std / np.maximum(np.abs(mean), np.finfo(float).tiny)
+
+    def predict(self, X, return_std: bool = False):
+        """The model's prediction [original units]; with ``return_std``, also its members' spread (or zeros)."""
+        X = check_columns(X, self.feature_names)
+        mean, std = self._mean_std(X)
+        if not return_std:
+            return mean
+        return mean, np.zeros_like(mean) if std is None else std
+
+    def predict_interval(self, X):
+        """``(mean, lower, upper)`` with the calibrated ``level`` interval, per point and output."""
+        X = check_columns(X, self.feature_names)
+        mean, std = self._mean_std(X)
+        lower, upper = self.intervals_.interval(mean, std if self.has_spread_ else None)
+        return mean, lower, upper
+
+    def range_scores(self, X, mean=None, std=None) -> dict[str, np.ndarray]:
+        """``distance`` (input distance over its threshold) and ``spread`` (worst output's spread over its
+        threshold; 0 without an ensemble): a point is in range when both are <= 1."""
+        X = check_columns(X, self.feature_names)
+        scores = {"distance": self.domain_.distance(X), "spread": np.zeros(len(X))}
+        if self.has_spread_:
+            if mean is None or std is None:
+                mean, std = self._mean_std(X)
+            scores["spread"] = np.max(self._relative_spread(mean, std) / self.spread_threshold_, axis=1)
+        return scores
+
+    def in_range(self, X, mean=None, std=None) -> np.ndarray:
+        """True where the prediction is inside what the model was trained on (see the module docstring)."""
+        scores = self.range_scores(X, mean, std)
+        return (scores["distance"] <= 1.0) & (scores["spread"] <= 1.0)

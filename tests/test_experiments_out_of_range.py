@@ -1,0 +1,86 @@
+"""experiment=out_of_range end to end on a tiny study: intervals and the range flag calibrated on validation
+cases, every set scored, adaptation variants tried and one chosen on the adaptation cycle's held-out stretch.
+
+Datasets: 2 cases x 30 s of each campaign dataset, simulated by tests/experiments_standin.py (serial).
+"""
+
+from __future__ import annotations
+
+import mlflow
+import numpy as np
+import pandas as pd
+import pytest
+
+from experiments import analysis
+from experiments.compose import compose_config
+from experiments.pipeline import run
+
+TINY = ["dataset.limit=2", "simulator.duration_s=30", "simulator.executor=serial", "simulator.quiet=true",
+        "simulator.simulate_fn=experiments_standin:ml_standin"]
+SMALL_MODEL = ["model.n_members=2", "model.n_jobs=1", "model.num_threads=1", "model.epochs=2", "model.units=8",
+               "sampling.seconds_per_case=null"]
+VARIANTS = ("paper", "last_layers", "all_low_rate", "l2sp")
+TARGETS = ["exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm"]
+
+
+@pytest.fixture(scope="module")
+def out_of_range(tmp_path_factory):
+    base = tmp_path_factory.mktemp("ood")
+    uri = f"sqlite:///{base}/mlflow.db"
+    overrides = TINY + SMALL_MODEL + [f"paths.data_dir={base / 'data'}", f"tracking.uri={uri}",
+                                      f"paths.output_dir={base / 'out'}", "experiment=out_of_range"]
+    overrides += [f"transfer.variants.{v}.epochs=2" for v in VARIANTS]
+    run(compose_config(overrides))
+    row = analysis.runs("out_of_range", uri).iloc[-1]
+    return mlflow.MlflowClient(tracking_uri=uri).get_run(row.run_id), uri
+
+
+def test_every_set_gets_coverage_flag_and_unflagged_mape(out_of_range):
+    r, _ = out_of_range
+    m = r.data.metrics
+    for label in ("test_1a", "test_1b", "test_1c", "test_2"):
+        assert 0.0 <= m[f"{label}/flagged_fraction"] <= 1.0
+        for t in TARGETS:
+            assert 0.0 <= m[f"{label}/coverage90/{t}"] <= 1.0
+            assert 0.0 <= m[f"{label}/flagged_error_share/{t}"] <= 1.0
+    # a set with no flagged point has unflagged MAPE = MAPE
+    for label in ("test_1a", "test_1b", "test_1c", "test_2"):
+        if m[f"{label}/flagged_fraction"] == 0.0:
+            assert m[f"{label}_unflagged/mape/no_ppm"] == pytest.approx(m[f"{label}/mape/no_ppm"])
+    assert "test_2_adapted/mape/no_ppm" in m and "test_2_adapted/coverage90/no_ppm" not in m
+
+
+def test_the_variant_chosen_has_the_lowest_held_out_stretch_mape(out_of_range):
+    r, _ = out_of_range
+    m = r.data.metrics
+    scores = {v: m[f"transfer/{v}/holdout_mape_mean"] for v in VARIANTS}
+    chosen = r.data.params["transfer.chosen_variant"]
+    assert chosen == min(scores, key=scores.get) and r.data.tags["maltese.transfer_variant"] == chosen
+    assert m["test_2_adapted/mape/mean"] == pytest.approx(m[f"test_2_adapted_{chosen}/mape/mean"])
+    assert r.data.params["transfer.adapt_points"] == "24" and r.data.params["transfer.holdout_points"] == "6"
+
+
+def test_predictions_carry_the_flag_and_the_interval_and_the_trusted_model_is_logged(out_of_range):
+    r, uri = out_of_range
+    client = mlflow.MlflowClient(tracking_uri=uri)
+    path = client.download_artifacts(r.info.run_id, "predictions/test_2.csv")
+    frame = pd.read_csv(path)
+    assert set(frame["in_range"].unique()) <= {0, 1}
+    assert np.all(frame["lower_no_ppm"] <= frame["predicted_no_ppm"])
+    assert np.all(frame["predicted_no_ppm"] <= frame["upper_no_ppm"])
+    trusted = mlflow.sklearn.load_model(f"runs:/{r.info.run_id}/model_trusted")
+    with pytest.raises(ValueError, match="10 columns"):
+        trusted.in_range(np.zeros((2, 9)))
+    with pytest.raises(ValueError, match=r"column 4 \(spark_advance_deg_btdc\)"):
+        bad = np.ones((1, 10))
+        bad[0, 4] = np.inf
+        trusted.predict(bad)
+
+
+def test_uncertainty_needs_validation_cases(tmp_path):
+    cfg = compose_config(TINY + SMALL_MODEL + [f"paths.data_dir={tmp_path / 'data'}",
+                                                f"tracking.uri=sqlite:///{tmp_path}/m.db", "experiment=out_of_range",
+                                                "validation.fraction=null", "transfer=none",
+                                                "objective=test_1a/mape/mean"])
+    with pytest.raises(ValueError, match="validation.fraction"):
+        run(cfg)

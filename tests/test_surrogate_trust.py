@@ -1,0 +1,107 @@
+"""Intervals, the range flag and the trusted wrapper (surrogate.uncertainty, surrogate.domain, surrogate.trusted).
+
+Known answers from the theory: split conformal at level 1 - a over n exchangeable calibration groups covers
+a new group's points with probability in [1 - a, 1 - a + 1/(n + 1)] (Lei et al. 2018); a threshold at the
+q-quantile of in-distribution distances flags about 1 - q of new in-distribution points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from surrogate.domain import InputDomain
+from surrogate.trusted import TrustedSurrogate, check_columns
+from surrogate.uncertainty import ConformalIntervals, coverage
+
+NAMES = ["a_k", "b_pa", "c"]
+
+
+def _heteroscedastic(rng, n_cases, per_case):
+    """Cases of points whose relative noise is sd_rel (known), and an ensemble-like spread sd_rel * m."""
+    mean = rng.uniform(10, 1000, size=(n_cases * per_case, 2))
+    sd_rel = rng.uniform(0.01, 0.1, size=(n_cases * per_case, 2))
+    y = mean * (1 + sd_rel * rng.standard_normal(mean.shape))
+    case = np.repeat(np.arange(n_cases), per_case)
+    return y, mean, sd_rel * mean, case
+
+
+def test_conformal_intervals_cover_new_cases_at_the_nominal_level():
+    rng = np.random.default_rng(0)
+    y, m, s, case = _heteroscedastic(rng, 200, 20)
+    intervals = ConformalIntervals(0.9).fit(y, m, s, case)
+    y2, m2, s2, _ = _heteroscedastic(rng, 500, 20)
+    cov = coverage(y2, *intervals.interval(m2, s2))
+    # 1 - a <= coverage <= 1 - a + 1/(n + 1), n = 200 cases; +-0.01 for the 10,000 test points' sampling noise
+    assert np.all(cov >= 0.89) and np.all(cov <= 0.9 + 1 / 201 + 0.01)
+    assert intervals.n_calibration_cases_ == 200
+
+
+def test_conformal_intervals_follow_the_spread_and_work_without_one():
+    rng = np.random.default_rng(1)
+    y, m, s, case = _heteroscedastic(rng, 100, 10)
+    with_spread = ConformalIntervals(0.9).fit(y, m, s, case)
+    h = with_spread.half_width(m, s)
+    assert np.corrcoef(h[:, 0] / m[:, 0], s[:, 0] / m[:, 0])[0, 1] > 0.99  # width tracks the relative spread
+    plain = ConformalIntervals(0.9).fit(y, m, None, case)  # a single model: a relative-error interval
+    assert np.allclose(plain.floor_, 1.0)
+    assert 0.87 <= coverage(y, *plain.interval(m))[0] <= 0.95
+
+
+def test_conformal_intervals_refuse_bad_input():
+    with pytest.raises(ValueError, match="level"):
+        ConformalIntervals(1.5).fit(np.ones((3, 1)), np.ones((3, 1)))
+    with pytest.raises(ValueError, match="one shape"):
+        ConformalIntervals().fit(np.ones((3, 1)), np.ones((3, 2)))
+    with pytest.raises(RuntimeError, match="not fitted"):
+        ConformalIntervals().interval(np.ones((3, 1)))
+
+
+def test_input_domain_flags_far_points_and_about_one_percent_of_new_in_range_points():
+    rng = np.random.default_rng(2)
+    train = rng.normal(size=(5000, 3)) * [1.0, 1e5, 10.0]  # columns in very different units
+    val = rng.normal(size=(2000, 3)) * [1.0, 1e5, 10.0]
+    domain = InputDomain(n_neighbors=5, quantile=0.99, random_state=0).fit(train, val)
+    new = rng.normal(size=(5000, 3)) * [1.0, 1e5, 10.0]
+    flagged = 1 - domain.in_range(new).mean()
+    assert 0.003 <= flagged <= 0.02  # ~1 - q of new in-distribution points
+    far = np.array([[6.0, 0.0, 0.0], [0.0, 6e5, 0.0]])  # six standard deviations out along one column
+    assert not domain.in_range(far).any()
+    with pytest.raises(ValueError, match="fitted with 3"):
+        domain.in_range(np.zeros((2, 4)))
+
+
+class _Ensemble:
+    """A stand-in ensemble: mean x0 + x1, spread growing with |x2| (members disagree far from the data)."""
+
+    def predict(self, X, return_std=False):
+        X = np.asarray(X, dtype=float)
+        mean = np.column_stack([100 + X[:, 0] + X[:, 1] * 1e-5, 50 + X[:, 2]])
+        if not return_std:
+            return mean
+        return mean, np.abs(mean) * (0.01 + 0.01 * np.abs(X[:, [2, 2]]))
+
+
+def test_trusted_surrogate_intervals_flag_and_column_checks():
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(3000, 3)) * [1.0, 1e5, 1.0]
+    Xv = rng.normal(size=(600, 3)) * [1.0, 1e5, 1.0]
+    model = _Ensemble()
+    m, s = model.predict(Xv, return_std=True)
+    yv = m + s * rng.standard_normal(m.shape)
+    trusted = TrustedSurrogate(model, NAMES, random_state=0).calibrate(X, Xv, yv, np.repeat(np.arange(60), 10))
+    mean, lower, upper = trusted.predict_interval(Xv[:5])
+    assert np.all(lower < mean) and np.all(mean < upper)
+    assert trusted.in_range(np.array([[0.0, 0.0, 0.0]])).all()
+    assert not trusted.in_range(np.array([[0.0, 0.0, 8.0]])).any()  # far, and the members disagree
+    frame = pd.DataFrame(Xv[:4, ::-1], columns=NAMES[::-1])  # by name, in any order
+    assert np.allclose(trusted.predict(frame), model.predict(Xv[:4]))
+    bad = Xv[:4].copy()
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"column 1 \(b_pa\).*row 2"):
+        trusted.predict(bad)
+    with pytest.raises(ValueError, match="3 columns"):
+        trusted.in_range(np.zeros((2, 4)))
+    with pytest.raises(ValueError, match=r"missing \['c'\]"):
+        check_columns(frame.drop(columns="c"), NAMES)
