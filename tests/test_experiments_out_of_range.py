@@ -84,3 +84,18 @@ def test_uncertainty_needs_validation_cases(tmp_path):
                                                 "objective=test_1a/mape/mean"])
     with pytest.raises(ValueError, match="validation.fraction"):
         run(cfg)
+
+
+def test_the_out_of_range_figure_shows_the_run(out_of_range, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from experiments import figures
+
+    r, uri = out_of_range
+    fig = figures.out_of_range(uri)
+    assert fig.maltese_runs == [r.info.run_id]  # a real figure of this run, not a placeholder
+    titles = [ax.get_title() for ax in fig.axes]
+    assert len(titles) == 10  # before and after adaptation x five outputs
+    assert sum(t.startswith("before adaptation") for t in titles) == 5
+    assert sum(t.startswith("after adaptation") for t in titles) == 5

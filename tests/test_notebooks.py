@@ -27,8 +27,9 @@ from experiments.compose import compose_config
 from experiments.pipeline import run
 
 ROOT = Path(__file__).resolve().parents[1]
-FIGURES = ["method_comparison", "times", "training_size", "transfer_learning", "scatter", "loss_curve"]
-NOTEBOOKS = ["method_comparison", "times", "training_size", "transfer_learning", "scatter"]
+FIGURES = ["method_comparison", "times", "training_size", "transfer_learning", "scatter", "loss_curve",
+           "out_of_range"]
+NOTEBOOKS = ["method_comparison", "times", "training_size", "transfer_learning", "scatter", "out_of_range"]
 
 
 @pytest.fixture(scope="module")
@@ -76,6 +77,7 @@ def test_every_notebook_writes_its_figures(tiny_study, tmp_path):
     assert not list((ROOT / "notebooks").glob("*.png"))  # nothing written next to the notebooks
     assert analysis.figure_description(figures / "method_comparison.png").startswith("MLflow runs: ")
     assert analysis.figure_description(figures / "transfer_learning.png") == "placeholder"
+    assert analysis.figure_description(figures / "out_of_range.png") == "placeholder"
 
 
 def test_make_run_alone_gives_real_figures_and_no_duplicates(make_run_store, tmp_path):
@@ -86,6 +88,7 @@ def test_make_run_alone_gives_real_figures_and_no_duplicates(make_run_store, tmp
     for name in ("scatter", "loss_curve", "method_comparison", "times", "training_size"):
         assert analysis.figure_description(figures / f"{name}.png") == f"MLflow runs: {run_id}", name
     assert analysis.figure_description(figures / "transfer_learning.png") == "placeholder"
+    assert analysis.figure_description(figures / "out_of_range.png") == "placeholder"
     files = sorted(figures.glob("*.p*"))
     assert len(files) == 2 * len(FIGURES)
     digests = [hashlib.sha256(p.read_bytes()).hexdigest() for p in files]

@@ -35,12 +35,13 @@ from experiments.paths import repo_root
 
 __all__ = ["NOTEBOOKS", "FIGURES", "default_figures_dir", "study_or_all_runs", "comparison_runs",
            "method_comparison", "times", "training_size_runs", "training_size", "transfer_runs", "transfer",
-           "scatter", "loss_curve", "figure_runs", "execute", "log_to_parents", "main"]
+           "scatter", "loss_curve", "out_of_range_run", "out_of_range", "figure_runs", "execute", "log_to_parents", "main"]
 
 NOTEBOOKS = repo_root() / "notebooks"
 # figure name -> notebook that draws it
 FIGURES = {"method_comparison": "method_comparison", "times": "times", "training_size": "training_size",
-           "transfer_learning": "transfer_learning", "scatter": "scatter", "loss_curve": "scatter"}
+           "transfer_learning": "transfer_learning", "scatter": "scatter", "loss_curve": "scatter",
+           "out_of_range": "out_of_range"}
 
 
 def default_figures_dir() -> Path:
@@ -172,6 +173,31 @@ def loss_curve(uri=None, run_id=None):
     return fig
 
 
+def out_of_range_run(uri=None, study="out_of_range"):
+    """The latest finished run whose logged test_2 predictions carry the range flag (experiment=out_of_range)."""
+    frame = analysis.all_runs(uri)
+    if frame.empty or "metrics.test_2/flagged_fraction" not in frame:
+        return None
+    frame = frame[frame["metrics.test_2/flagged_fraction"].notna()].sort_values("start_time")
+    preferred = frame[frame.get("tags.maltese.study", pd.Series(index=frame.index, dtype=object)) == study]
+    frame = preferred if not preferred.empty else frame
+    return frame.iloc[-1] if not frame.empty else None
+
+
+def out_of_range(uri=None, study="out_of_range"):
+    """test-data-2 observed vs predicted with intervals and flagged points, before and after adaptation."""
+    row = out_of_range_run(uri, study)
+    if row is None:
+        return plots.placeholder_figure("Outside the training range", "no run with test_2 intervals and range flags",
+                                        "python -m experiments.run experiment=out_of_range")
+    before = analysis.predictions(row.run_id, "test_2", uri)
+    try:
+        after = analysis.predictions(row.run_id, "test_2_adapted", uri)
+    except (OSError, KeyError, ValueError):
+        after = None
+    return plots.out_of_range_figure(before, after, row)
+
+
 def figure_runs(name: str, uri=None, run_id=None) -> pd.DataFrame:
     """The runs figure ``name`` shows (for logging it to their sweep parents)."""
     if name in ("method_comparison", "times"):
@@ -180,7 +206,7 @@ def figure_runs(name: str, uri=None, run_id=None) -> pd.DataFrame:
         return training_size_runs(uri)[0]
     if name == "transfer_learning":
         return transfer_runs(uri)[0]
-    row = _scatter_row(uri, run_id)
+    row = out_of_range_run(uri) if name == "out_of_range" else _scatter_row(uri, run_id)
     return pd.DataFrame([row]) if row is not None else pd.DataFrame(columns=["run_id", "parent_run_id"])
 
 

@@ -12,6 +12,8 @@ from. Figures of the paper (Aithal & Balaprakash, ISC 2019, §3.3-3.5):
   labelled with its training size (Fig. 3b, c).
 * :func:`training_size_figure` - MAPE [%] against the number of training points (Fig. 4).
 * :func:`transfer_figure` - MAPE [%] on test-data-2 before and after adaptation (Fig. 5).
+* :func:`out_of_range_figure` - beyond the paper: test-data-2 observed vs predicted with the 90 % intervals and
+  the out-of-range points marked, before and after adaptation.
 * :func:`placeholder_figure` - nothing logged for this figure: what is missing and the command to run.
 
 Run selection lives in :func:`select_runs` (also used by ``experiments.figures`` to log each figure to
@@ -25,7 +27,7 @@ import pandas as pd
 
 __all__ = ["PAPER_OUTPUTS", "output_label", "output_unit", "order_outputs", "run_label", "runs_footer",
            "select_runs", "scatter_run", "scatter_figure", "parallel_coordinates", "times_figure",
-           "training_size_figure", "transfer_figure", "placeholder_figure", "STYLES"]
+           "training_size_figure", "transfer_figure", "out_of_range_figure", "placeholder_figure", "STYLES"]
 
 # The paper's order of the five outputs (its Figs. 2-5 and Table 3): exhaust temperature, exhaust pressure,
 # NO, CO, engine torque.
@@ -184,6 +186,65 @@ def scatter_figure(tables: dict, run) -> "object":
             ax.grid(alpha=0.3, which="both" if log else "major")
     fig.suptitle(f"Observed vs predicted: {run_label(run)}", fontsize=10)
     fig.tight_layout()
+    runs_footer(fig, pd.DataFrame([run]), "MLflow run shown")
+    return fig
+
+
+def out_of_range_figure(before: pd.DataFrame, after: pd.DataFrame | None, run, label: str = "test_2"):
+    """Observed vs predicted on ``label`` (test-data-2's held-out cases): row 1 before adaptation, with each
+    point's 90 % interval (grey bars) and the points flagged out of range (``in_range == 0``, red); row 2 after
+    adaptation (``after``, the ``<label>_adapted`` predictions), when logged. r and MAPE of all points, and of
+    the unflagged ones, in each panel."""
+    import matplotlib.pyplot as plt
+
+    outputs = order_outputs(c[len("observed_"):] for c in before.columns if c.startswith("observed_"))
+    rows = [("before adaptation", before)] + ([("after adaptation", after)] if after is not None else [])
+    fig, axes = plt.subplots(len(rows), len(outputs), figsize=(3.2 * len(outputs), 3.2 * len(rows) + 0.5),
+                             squeeze=False)
+    flag_in = before["in_range"].to_numpy().astype(bool) if "in_range" in before else np.ones(len(before), bool)
+    for i, (what, table) in enumerate(rows):
+        for j, output in enumerate(outputs):
+            ax = axes[i, j]
+            unit, factor = output_unit(output)
+            obs = table[f"observed_{output}"].to_numpy(float) * factor
+            pred = table[f"predicted_{output}"].to_numpy(float) * factor
+            if i == 0 and f"lower_{output}" in table:
+                lo_i = table[f"lower_{output}"].to_numpy(float) * factor
+                hi_i = table[f"upper_{output}"].to_numpy(float) * factor
+                ax.vlines(obs, lo_i, hi_i, color="0.6", lw=0.4, alpha=0.25, rasterized=True, label="90 % interval")
+            ax.scatter(obs[flag_in], pred[flag_in], s=3, lw=0, alpha=0.5, color="#1f77b4", rasterized=True,
+                       label="in range")
+            if (~flag_in).any():
+                ax.scatter(obs[~flag_in], pred[~flag_in], s=4, lw=0, alpha=0.7, color="#d62728", rasterized=True,
+                           label="flagged out of range")
+            both = np.concatenate([obs, pred])
+            both = both[np.isfinite(both)]
+            log = _spans_decades(both)
+            if log:
+                both = both[both > 0]
+                ax.set_xscale("log")
+                ax.set_yscale("log")
+            lo, hi = both.min(), both.max()
+            ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+            ax.set_xlim(lo, hi)
+            ax.set_ylim(lo, hi)
+            text = f"r = {_pearson(obs, pred):.4f}\nMAPE = {_mape(obs, pred):.2f} %"
+            if flag_in.any() and (~flag_in).any():
+                text += f"\nunflagged: {_mape(obs[flag_in], pred[flag_in]):.2f} %"
+            ax.text(0.04, 0.96, text, transform=ax.transAxes, va="top", fontsize=7.5,
+                    bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
+            ax.set_title(f"{what}: {output_label(output, False)}", fontsize=9)
+            ax.set_xlabel(f"observed [{unit}]" if unit else "observed", fontsize=8)
+            ax.set_ylabel(f"predicted [{unit}]" if unit else "predicted", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(alpha=0.3, which="both" if log else "major")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="upper right", fontsize=8, markerscale=3, framealpha=0.9)
+    share = 100.0 * float(np.mean(~flag_in))
+    fig.suptitle(f"{label} (outside the training range): {share:.1f} % of points flagged; {run_label(run)}",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0, 0.93, 1))
     runs_footer(fig, pd.DataFrame([run]), "MLflow run shown")
     return fig
 
