@@ -27,8 +27,9 @@ validation:                # validation cases split off the training cases (whol
 uncertainty:               # beyond the paper: 90 % intervals and the out-of-range flag (experiments.trust)
   enabled: false           # true needs validation.fraction: both are calibrated on validation cases only
   level: 0.9               # interval coverage -> <set>/coverage90/<output>
-  domain_quantile: 0.99    # input-distance threshold: this quantile of the validation points' distances
-  spread_quantile: 0.99    # ensemble-spread threshold, per output, same rule
+  domain_quantile: 0.99    # input distance over this quantile of the validation points' distances
+  spread_quantile: 0.99    # ensemble spread over its validation quantile, per output (the worst output counts)
+  flag_rate: 0.02          # the flag marks this share of the validation points (the larger score's quantile)
   n_neighbors: 5           # neighbours of the input distance
 
 hydra:

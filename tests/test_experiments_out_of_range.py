@@ -19,7 +19,8 @@ TINY = ["dataset.limit=2", "simulator.duration_s=30", "simulator.executor=serial
         "simulator.simulate_fn=experiments_standin:ml_standin"]
 SMALL_MODEL = ["model.n_members=2", "model.n_jobs=1", "model.num_threads=1", "model.epochs=2", "model.units=8",
                "sampling.seconds_per_case=null"]
-VARIANTS = ("paper", "last_layers", "all_low_rate", "l2sp")
+FINETUNED = ("paper", "last_layers", "all_low_rate", "l2sp")
+VARIANTS = FINETUNED + ("retrain", "retrain_weighted")  # the retrained ones take the model's 2 epochs
 TARGETS = ["exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm"]
 
 
@@ -29,7 +30,7 @@ def out_of_range(tmp_path_factory):
     uri = f"sqlite:///{base}/mlflow.db"
     overrides = TINY + SMALL_MODEL + [f"paths.data_dir={base / 'data'}", f"tracking.uri={uri}",
                                       f"paths.output_dir={base / 'out'}", "experiment=out_of_range"]
-    overrides += [f"transfer.variants.{v}.epochs=2" for v in VARIANTS]
+    overrides += [f"transfer.variants.{v}.epochs=2" for v in FINETUNED]
     run(compose_config(overrides))
     row = analysis.runs("out_of_range", uri).iloc[-1]
     return mlflow.MlflowClient(tracking_uri=uri).get_run(row.run_id), uri
@@ -38,6 +39,7 @@ def out_of_range(tmp_path_factory):
 def test_every_set_gets_coverage_flag_and_unflagged_mape(out_of_range):
     r, _ = out_of_range
     m = r.data.metrics
+    assert m["val/flagged_fraction"] == pytest.approx(0.02, abs=0.02)  # calibrated to flag_rate on val
     for label in ("test_1a", "test_1b", "test_1c", "test_2"):
         assert 0.0 <= m[f"{label}/flagged_fraction"] <= 1.0
         for t in TARGETS:
@@ -58,6 +60,7 @@ def test_the_variant_chosen_has_the_lowest_held_out_stretch_mape(out_of_range):
     assert chosen == min(scores, key=scores.get) and r.data.tags["maltese.transfer_variant"] == chosen
     assert m["test_2_adapted/mape/mean"] == pytest.approx(m[f"test_2_adapted_{chosen}/mape/mean"])
     assert r.data.params["transfer.adapt_points"] == "24" and r.data.params["transfer.holdout_points"] == "6"
+    assert m["transfer/retrain_weighted/fit_time_s"] > 0
 
 
 def test_predictions_carry_the_flag_and_the_interval_and_the_trusted_model_is_logged(out_of_range):

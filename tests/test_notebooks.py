@@ -28,8 +28,9 @@ from experiments.pipeline import run
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ["method_comparison", "times", "training_size", "transfer_learning", "scatter", "loss_curve",
-           "out_of_range"]
-NOTEBOOKS = ["method_comparison", "times", "training_size", "transfer_learning", "scatter", "out_of_range"]
+           "out_of_range", "per_case_mape", "training_size_by_design"]
+NOTEBOOKS = ["method_comparison", "times", "training_size", "transfer_learning", "scatter", "out_of_range",
+             "accuracy"]
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +86,8 @@ def test_make_run_alone_gives_real_figures_and_no_duplicates(make_run_store, tmp
     out = _run_notebooks([], make_run_store, figures)
     assert out.returncode == 0, out.stderr[-4000:]
     (run_id,) = analysis.all_runs(make_run_store).run_id
-    for name in ("scatter", "loss_curve", "method_comparison", "times", "training_size"):
+    for name in ("scatter", "loss_curve", "method_comparison", "times", "training_size", "per_case_mape",
+                 "training_size_by_design"):
         assert analysis.figure_description(figures / f"{name}.png") == f"MLflow runs: {run_id}", name
     assert analysis.figure_description(figures / "transfer_learning.png") == "placeholder"
     assert analysis.figure_description(figures / "out_of_range.png") == "placeholder"

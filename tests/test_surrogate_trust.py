@@ -105,3 +105,20 @@ def test_trusted_surrogate_intervals_flag_and_column_checks():
         trusted.in_range(np.zeros((2, 4)))
     with pytest.raises(ValueError, match=r"missing \['c'\]"):
         check_columns(frame.drop(columns="c"), NAMES)
+
+
+def test_flag_rate_sets_the_share_flagged_on_the_validation_points():
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(3000, 3)) * [1.0, 1e5, 1.0]
+    Xv = rng.normal(size=(1000, 3)) * [1.0, 1e5, 1.0]
+    model = _Ensemble()
+    m, s = model.predict(Xv, return_std=True)
+    yv = m + s * rng.standard_normal(m.shape)
+    cases = np.repeat(np.arange(100), 10)
+    for rate in (0.02, 0.1):
+        trusted = TrustedSurrogate(model, NAMES, random_state=0, flag_rate=rate).calibrate(X, Xv, yv, cases)
+        assert 1 - trusted.in_range(Xv).mean() == pytest.approx(rate, abs=0.002)
+    plain = TrustedSurrogate(model, NAMES, random_state=0, flag_rate=None).calibrate(X, Xv, yv, cases)
+    assert plain.threshold_ == 1.0
+    with pytest.raises(ValueError, match="flag_rate"):
+        TrustedSurrogate(model, NAMES, flag_rate=1.5).calibrate(X, Xv, yv, cases)

@@ -1,7 +1,8 @@
 # Beyond the paper (experiments.adaptation): adapt to test-data-2 with its first case (1,500 s of one drive
 # cycle) by every variant below, each logged as test_2_adapted_<variant>/...; the one with the lowest mean
 # MAPE on the cycle's last 300 s (holdout_fraction, never trained on; early stopping watches it too) is
-# test_2_adapted. The held-out test-data-2 cases choose nothing. The menu was fixed before any run of it.
+# test_2_adapted. The held-out test-data-2 cases choose nothing. The first four variants were fixed before any
+# run; retrain and retrain_weighted were added after the first run had been seen (docs/experiments.md).
 # Schema: experiments.schemas.TransferConfig.
 defaults:
   - /schema/transfer@_here_: base
@@ -39,3 +40,8 @@ variants:
     learning_rate: 0.0001
     anchor_strength: 0.0001
     early_stopping_patience: 20
+  retrain:                 # the paper's method for models without fit_transfer: a fresh model on the
+    method: retrain        # training points + the adaptation points (here its first 1,200 s)
+  retrain_weighted:        # the same, the adaptation rows repeated 10 times
+    method: retrain
+    adapt_weight: 10

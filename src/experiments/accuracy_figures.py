@@ -24,7 +24,9 @@ def plot_per_case_mape(tables: dict, title: str | None = None, pooled: dict | No
     """
     import matplotlib.pyplot as plt
 
-    outputs = sorted({o for t in tables.values() for o in t["output"].unique()})
+    from experiments.plots import order_outputs, output_label
+
+    outputs = order_outputs({o for t in tables.values() for o in t["output"].unique()})
     fig, axes = plt.subplots(1, max(len(outputs), 1), figsize=(2.6 * max(len(outputs), 1), 3.2), squeeze=False)
     rng = np.random.default_rng(0)  # jitter only
     for ax, output in zip(axes[0], outputs):
@@ -40,7 +42,7 @@ def plot_per_case_mape(tables: dict, title: str | None = None, pooled: dict | No
         ax.set_xticks(range(len(tables)), [f"{t}\n({tables[t]['case_id'].nunique()})" for t in tables],
                       fontsize=7)
         ax.set_yscale("log")
-        ax.set_title(output, fontsize=8)
+        ax.set_title(output_label(output, False), fontsize=8)
         ax.grid(True, axis="y", which="both", alpha=0.3)
     axes[0][0].set_ylabel("MAPE of one case [%]")
     fig.suptitle(title or "per-case MAPE (black: median over cases; red dashed: pooled)", fontsize=9)

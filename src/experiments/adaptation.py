@@ -10,7 +10,10 @@ One adaptation *variant* is a plain dict (a node of ``transfer.variants`` or the
 ``anchor_strength``
     L2-SP toward the pretrained weights (0 = none);
 ``early_stopping_patience``
-    stop on the held-out stretch of the adaptation cycle (needs ``transfer.holdout_fraction``).
+    stop on the held-out stretch of the adaptation cycle (needs ``transfer.holdout_fraction``);
+``adapt_weight``
+    ``retrain`` only: the adaptation rows are repeated this many times in the training set (1 = the paper's
+    96,000 + 1,500 points; 10 gives the one adaptation cycle the weight of ten).
 
 ``transfer.method = select`` tries every variant of ``transfer.variants`` and keeps the one with the lowest
 mean MAPE on the held-out stretch of the adaptation cycle: the last ``holdout_fraction`` of its seconds,
@@ -27,7 +30,7 @@ import numpy as np
 __all__ = ["split_cycle", "adapt", "holdout_mape", "VARIANT_KEYS"]
 
 VARIANT_KEYS = ("method", "freeze", "epochs", "batch_size", "learning_rate", "anchor_strength",
-                "early_stopping_patience")
+                "early_stopping_patience", "adapt_weight")
 
 
 def split_cycle(adapt_data, holdout_fraction):
@@ -86,8 +89,11 @@ def adapt(model, variant, fit_data, holdout, train, seed, fit_fn):
             kwargs["validation"] = (holdout.X, holdout.y)
         adapted.fit_transfer(fit_data.X, fit_data.y, **kwargs)
     elif method == "retrain":
+        weight = 1 if spec["adapt_weight"] is None else spec["adapt_weight"]
+        if isinstance(weight, bool) or not isinstance(weight, int) or weight < 1:
+            raise ValueError(f"transfer adapt_weight must be a positive whole number of repeats; got {weight!r}")
         adapted = clone(model)
-        fit_fn(adapted, np.vstack([train.X, fit_data.X]), np.vstack([train.y, fit_data.y]))
+        fit_fn(adapted, np.vstack([train.X] + [fit_data.X] * weight), np.vstack([train.y] + [fit_data.y] * weight))
     else:
         raise ValueError(f"transfer.method must be auto, finetune, retrain or select; got {method!r}")
     return adapted, time.perf_counter() - t0, method

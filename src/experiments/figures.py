@@ -35,13 +35,14 @@ from experiments.paths import repo_root
 
 __all__ = ["NOTEBOOKS", "FIGURES", "default_figures_dir", "study_or_all_runs", "comparison_runs",
            "method_comparison", "times", "training_size_runs", "training_size", "transfer_runs", "transfer",
-           "scatter", "loss_curve", "out_of_range_run", "out_of_range", "figure_runs", "execute", "log_to_parents", "main"]
+           "scatter", "loss_curve", "out_of_range_run", "out_of_range", "accuracy_run", "per_case_mape",
+           "training_size_by_design", "figure_runs", "execute", "log_to_parents", "main"]
 
 NOTEBOOKS = repo_root() / "notebooks"
 # figure name -> notebook that draws it
 FIGURES = {"method_comparison": "method_comparison", "times": "times", "training_size": "training_size",
            "transfer_learning": "transfer_learning", "scatter": "scatter", "loss_curve": "scatter",
-           "out_of_range": "out_of_range"}
+           "out_of_range": "out_of_range", "per_case_mape": "accuracy", "training_size_by_design": "accuracy"}
 
 
 def default_figures_dir() -> Path:
@@ -198,12 +199,67 @@ def out_of_range(uri=None, study="out_of_range"):
     return plots.out_of_range_figure(before, after, row)
 
 
+def accuracy_run(uri=None, study="accurate", run_id=None):
+    """``run_id``, else the latest finished run of ``study`` (experiment=accurate), else the scatter's run."""
+    if run_id:
+        return _scatter_row(uri, run_id)
+    frame = analysis.study_runs(study, uri)
+    if not frame.empty:
+        return frame.sort_values("start_time").iloc[-1]
+    return _scatter_row(uri)
+
+
+def per_case_mape(uri=None, study="accurate", run_id=None):
+    """The MAPE of every test case alone, per output and test set (the spread a pooled MAPE hides)."""
+    from mlflow.tracking import MlflowClient
+
+    from experiments import accuracy_figures
+
+    row = accuracy_run(uri, study, run_id)
+    if row is None:
+        return plots.placeholder_figure("Per-case MAPE", "no finished runs in this MLflow store",
+                                        "python -m experiments.run experiment=accurate")
+    client = MlflowClient(tracking_uri=uri or analysis.default_tracking_uri())
+    logged = {Path(a.path).stem for a in client.list_artifacts(row.run_id, "predictions")}
+    sets = [s for s in ("test_1a", "test_1b", "test_1c") if s in logged]
+    if not sets:
+        return plots.placeholder_figure("Per-case MAPE", f"run {row.run_id[:8]} logged no test_1* predictions",
+                                        "python -m experiments.run experiment=accurate")
+    tables = {s: analysis.per_case_mape(row.run_id, s, uri) for s in sets}
+    pooled = {s: {o: row.get(f"metrics.{s}/mape/{o}") for o in tables[s]["output"].unique()} for s in sets}
+    fig = accuracy_figures.plot_per_case_mape(tables, pooled=pooled,
+                                              title=f"MAPE of each test case (black: median; red: pooled): "
+                                                    f"{plots.run_label(row)}")
+    plots.runs_footer(fig, pd.DataFrame([row]), "MLflow run shown")
+    return fig
+
+
+def training_size_by_design(uri=None, study="training_size"):
+    """MAPE against training points, one curve per training design (paper and case-rich), test_1a."""
+    from experiments import accuracy_figures
+
+    runs, source = training_size_runs(uri, study)
+    curves = analysis.metric_by_train_points_by_design(runs, "test_1a", "mape") if not runs.empty else {}
+    if not curves:
+        return plots.placeholder_figure("Training-set size by design", "no finished runs in this MLflow store",
+                                        "python -m experiments.run -m experiment=training_size "
+                                        "sampling=paper,case_rich")
+    fig = accuracy_figures.plot_training_size_by_design(curves, "test_1a")
+    fig.suptitle(f"test_1a MAPE by training points and design: {source}, model {runs.model.iloc[0]}", fontsize=9,
+                 y=1.04)
+    plots.runs_footer(fig, runs)
+    return fig
+
+
 def figure_runs(name: str, uri=None, run_id=None) -> pd.DataFrame:
     """The runs figure ``name`` shows (for logging it to their sweep parents)."""
     if name in ("method_comparison", "times"):
         return comparison_runs(uri)[0]
-    if name == "training_size":
+    if name in ("training_size", "training_size_by_design"):
         return training_size_runs(uri)[0]
+    if name == "per_case_mape":
+        row = accuracy_run(uri, run_id=run_id)
+        return pd.DataFrame([row]) if row is not None else pd.DataFrame(columns=["run_id", "parent_run_id"])
     if name == "transfer_learning":
         return transfer_runs(uri)[0]
     row = out_of_range_run(uri) if name == "out_of_range" else _scatter_row(uri, run_id)

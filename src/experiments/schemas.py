@@ -52,6 +52,7 @@ class TransferConfig:
     # held-out last stretch of the adaptation cycle, and method=select over named variants chosen on that stretch
     anchor_strength: float = 0.0
     early_stopping_patience: Optional[int] = None
+    adapt_weight: Optional[int] = None  # retrain: repeats of the adaptation rows (None = 1, the paper's)
     holdout_fraction: Optional[float] = None  # last share of each adaptation case's seconds, never trained on
     variants: Optional[dict] = None  # method=select: {name: {method, freeze, epochs, ...}}
 

@@ -36,7 +36,8 @@ def calibrate(model, train, val, settings, random_state):
     trusted = TrustedSurrogate(model, list(train.inputs), level=float(settings.level),
                                domain_quantile=float(settings.domain_quantile),
                                spread_quantile=float(settings.spread_quantile),
-                               n_neighbors=int(settings.n_neighbors), random_state=random_state)
+                               n_neighbors=int(settings.n_neighbors), random_state=random_state,
+                               flag_rate=None if settings.get("flag_rate") is None else float(settings.flag_rate))
     return trusted.calibrate(train.X, val.X, val.y, val.case_id)
 
 

@@ -4,15 +4,19 @@ It wraps a fitted model (any estimator; an ensemble with ``predict(X, return_std
 that widen where its members disagree) and calibrates, on the validation *cases* only:
 
 * the intervals (:class:`surrogate.uncertainty.ConformalIntervals`, spread-normalised split conformal);
-* the range flag ``in_range(X)``: a point is in range when both
-  - its inputs are no farther from the training inputs than the ``domain_quantile`` of the validation
-    points (:class:`surrogate.domain.InputDomain`), and
-  - (ensembles) the members' relative spread, per output over its ``spread_quantile`` on the validation
-    points, is at most 1 on every output (the members disagree where they have not been trained).
+* the range flag ``in_range(X)``, from two scores, each over its ``domain_quantile`` / ``spread_quantile``
+  (0.99) on the validation points:
+  - ``distance``: how far the inputs are from the training inputs (:class:`surrogate.domain.InputDomain`);
+  - ``spread`` (ensembles): the members' relative spread on the worst output (the members disagree where
+    they have not been trained);
+  a point is flagged when the larger of the two exceeds ``threshold_``, the ``1 - flag_rate`` quantile of
+  the same score on the validation points: so ``flag_rate`` (default 2 %) of the points of a case drawn like
+  the training cases are flagged, whatever the number of outputs. (Without ``flag_rate``, each score is
+  compared with 1; with five outputs that flagged 4.3 % of the validation points of experiment=out_of_range,
+  where each criterion alone flags about 1 %.)
 
-Both thresholds are fixed before any test set is seen (default 0.99 each: about 1-2 % of the points of a
-case drawn like the training cases are flagged). Inputs are checked by column: a wrong number of columns,
-or NaN/inf, is refused with an error that names the column.
+All thresholds are fixed on the validation cases before any test set is seen. Inputs are checked by column:
+a wrong number of columns, or NaN/inf, is refused with an error that names the column.
 """
 
 from __future__ import annotations
@@ -70,7 +74,9 @@ class TrustedSurrogate(RegressorMixin, BaseEstimator):
     level : float
         Interval coverage (default 0.9).
     domain_quantile, spread_quantile : float
-        Validation-case quantiles of the input distance and of the members' relative spread (0.99).
+        Validation-case quantiles that normalise the input distance and the members' relative spread (0.99).
+    flag_rate : float or None
+        Share of the validation points the flag is calibrated to mark (0.02); None: each score against 1.
     n_neighbors : int
         Neighbours of the input distance (5).
     random_state : int or None
@@ -78,7 +84,7 @@ class TrustedSurrogate(RegressorMixin, BaseEstimator):
     """
 
     def __init__(self, model, feature_names, level=0.9, domain_quantile=0.99, spread_quantile=0.99, n_neighbors=5,
-                 random_state=None):
+                 random_state=None, flag_rate=0.02):
         self.model = model
         self.feature_names = feature_names
         self.level = level
@@ -86,6 +92,7 @@ class TrustedSurrogate(RegressorMixin, BaseEstimator):
         self.spread_quantile = spread_quantile
         self.n_neighbors = n_neighbors
         self.random_state = random_state
+        self.flag_rate = flag_rate
 
     # -- calibration ---------------------------------------------------------------------------------
     def calibrate(self, X_train, X_val, y_val, case_id_val=None):
@@ -101,6 +108,12 @@ class TrustedSurrogate(RegressorMixin, BaseEstimator):
         if self.has_spread_:
             self.spread_threshold_ = np.quantile(self._relative_spread(mean, std), float(self.spread_quantile), axis=0)
             self.spread_threshold_ = np.where(self.spread_threshold_ > 0, self.spread_threshold_, np.inf)
+        self.threshold_ = 1.0
+        if self.flag_rate is not None:
+            rate = float(self.flag_rate)
+            if not 0.0 < rate < 1.0:
+                raise ValueError(f"flag_rate must be a share in (0, 1) or None; got {self.flag_rate!r}")
+            self.threshold_ = float(np.quantile(self._combined(self.range_scores(X_val, mean, std)), 1.0 - rate))
         self.n_features_in_ = len(self.feature_names)
         return self
 
@@ -136,7 +149,7 @@ class TrustedSurrogate(RegressorMixin, BaseEstimator):
 
     def range_scores(self, X, mean=None, std=None) -> dict[str, np.ndarray]:
         """``distance`` (input distance over its threshold) and ``spread`` (worst output's spread over its
-        threshold; 0 without an ensemble): a point is in range when both are <= 1."""
+        threshold; 0 without an ensemble): a point is in range when the larger is <= ``threshold_``."""
         X = check_columns(X, self.feature_names)
         scores = {"distance": self.domain_.distance(X), "spread": np.zeros(len(X))}
         if self.has_spread_:
@@ -145,7 +158,10 @@ class TrustedSurrogate(RegressorMixin, BaseEstimator):
             scores["spread"] = np.max(self._relative_spread(mean, std) / self.spread_threshold_, axis=1)
         return scores
 
+    @staticmethod
+    def _combined(scores):
+        return np.maximum(scores["distance"], scores["spread"])
+
     def in_range(self, X, mean=None, std=None) -> np.ndarray:
         """True where the prediction is inside what the model was trained on (see the module docstring)."""
-        scores = self.range_scores(X, mean, std)
-        return (scores["distance"] <= 1.0) & (scores["spread"] <= 1.0)
+        return self._combined(self.range_scores(X, mean, std)) <= self.threshold_
