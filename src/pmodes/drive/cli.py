@@ -6,6 +6,7 @@ Examples::
     python -m pmodes drive --cycle-file trace.csv --vehicle-file vehicles.csv --vehicle-id ID \
         --series-out series.csv --plot run.png
     python -m pmodes drive --dyno-file dyno.csv
+    python -m pmodes drive --cycle udds --torque-control closed --calibration conf/calibration/example.json --json
 
 Bad input (a trace with NaN, negative speed, non-monotone time or a speed the vehicle cannot reach below its
 redline; a vehicle row missing a required field or repeating a vehicle id; an unreadable file; an unknown
@@ -63,6 +64,14 @@ def add_parser(subparsers) -> None:
                        help="start with the engine at the ambient temperature (default: fully warm)")
     start.add_argument("--start-temperature-k", type=float,
                        help="engine (coolant, oil, metal) temperature at the start [K] (default: fully warm)")
+    p.add_argument("--torque-control", metavar="MODE",
+                   help="open (default: the throttle follows the nominal torque map) or closed (torque-based ECU: "
+                        "the inlet pressure is set so that the brake torque meets the demand whatever the spark "
+                        "offset, EGR or calibration tables; gasoline vehicle runs)")
+    p.add_argument("--calibration", metavar="FILE.json",
+                   help="spark-offset and EGR tables over engine speed x load on top of the ECU maps "
+                        "(format: pmodes.drive.calibration_tables; example conf/calibration/example.json); the JSON "
+                        "output records the file, its tables' sha256 and shape")
     p.add_argument("--step-deg", type=float, default=1.0, help="engine crank-angle step [deg]")
     p.add_argument("--json", action="store_true", help="print one JSON list, an object per (vehicle, cycle)")
     p.add_argument("--series-out", metavar="FILE.csv", help="write the per-second series of the (first) run")
@@ -129,25 +138,30 @@ def run(args) -> int:
 #: Command-line options that set DriveSettings fields of the same name.
 SETTINGS_OPTIONS = ("spark_offset_deg", "injection_offset_deg", "gear_ratio_scale", "ambient_temperature_k",
                     "relative_humidity", "internal_egr_fraction", "compression_ratio", "ambient_pressure_pa",
-                    "shift_mode", "road_grade_fraction", "wind_speed_mps", "start_temperature_k")
+                    "shift_mode", "road_grade_fraction", "wind_speed_mps", "start_temperature_k", "torque_control")
 
 
 def _settings(args):
     """DriveSettings from the options; a refusal names the option (``--gear-ratio-scale 5.0 is not allowed``)."""
     from pmodes import drive
+    from pmodes.drive.calibration_tables import load_calibration_tables
 
-    given = {name: getattr(args, name) for name in SETTINGS_OPTIONS}
+    given = {name: getattr(args, name, None) for name in SETTINGS_OPTIONS}
+    tables = None if getattr(args, "calibration", None) is None else load_calibration_tables(args.calibration)
     try:
         # unset options keep DriveSettings' own defaults (one definition of the nominal conditions)
         settings = drive.DriveSettings(**{k: v for k, v in given.items() if v is not None},
-                                       decel_fuel_cutoff=bool(args.decel_fuel_cutoff))
+                                       decel_fuel_cutoff=bool(args.decel_fuel_cutoff), calibration=tables)
         if getattr(args, "cold_start", False):
             settings = dataclasses.replace(settings, start_temperature_k=settings.ambient_temperature_k)
         return settings
     except ValueError as exc:
         names = "|".join(SETTINGS_OPTIONS)
-        raise ValueError(re.sub(rf"(?:DriveSettings\.)?\b({names}) = ",
-                                lambda m: f"--{m.group(1).replace('_', '-')} ", str(exc))) from None
+        message = re.sub(rf"(?:DriveSettings\.)?\b({names}) = ", lambda m: f"--{m.group(1).replace('_', '-')} ",
+                         str(exc))
+        if "DriveSettings.calibration" in message:
+            message = f"--calibration {args.calibration}: {message}"
+        raise ValueError(message) from None
 
 
 def _check_timing_offsets(args, vehicles) -> None:
@@ -208,7 +222,10 @@ def _run(args) -> int:
             first = first or result
             record = {"vehicle_id": vehicle.vehicle_id, "vehicle_name": vehicle.name,
                       "cycle": "ftp75" if ftp else result.cycle_name, "engine": result.maps.engine.name,
-                      "fuel": vehicle.fuel}
+                      "fuel": vehicle.fuel, **result.metadata()}
+            if record["calibration"] is not None:
+                record["calibration"] = {"file": str(args.calibration),
+                                         **{k: v for k, v in record["calibration"].items() if k != "tables"}}
             record.update({k: _clean(float(totals[k])) for k in SUMMARY_KEYS})
             if ftp is not None:
                 record["bag_mpg"] = [_clean(float(x)) for x in ftp.bag_mpg]

@@ -29,5 +29,12 @@ class DriveResult:
     driveline: object = None
     cycle: object = None
 
+    def metadata(self) -> dict:
+        """What made the numbers besides the trace and vehicle: the ECU's torque-control mode and the
+        calibration tables (their sha256, shape and content; None without tables)."""
+        tables = self.settings.calibration
+        return {"torque_control": self.settings.torque_control,
+                "calibration": None if tables is None else tables.metadata()}
+
     def __len__(self):
         return int(self.series["time_s"].size)

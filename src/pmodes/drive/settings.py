@@ -4,12 +4,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pmodes.drive.actuators import external_egr
+from pmodes.drive.calibration_tables import CalibrationTables
 from pmodes.drive.nominal import NOMINAL
 from pmodes.engine.api import check_number
 from pmodes.thermo.humidity import saturation_pressure_pa
 from pmodes.vehicle import SHIFT_MODES
 
-__all__ = ["DriveSettings"]
+__all__ = ["DriveSettings", "TORQUE_CONTROL_MODES"]
+
+#: ``open``: the throttle follows the nominal torque map (the paper's ECU); ``closed``: torque-based ECU.
+TORQUE_CONTROL_MODES = ("open", "closed")
 
 
 def _check_range(name, value, lower, upper):
@@ -67,6 +72,16 @@ class DriveSettings:
         up to the full-load inlet pressure, and the ECU's load, EGR and spark follow it, so the mixture stays at
         the ECU's target except where the inlet pressure is at its limit (richer there). A dyno trace keeps
         its own inlet pressure.
+    torque_control : str
+        ``open`` (default, the paper's ECU): the throttle (or boost) follows the *nominal* torque map, so the
+        spark offset, EGR and the ambient move the delivered torque. ``closed``: a torque-based ECU, which sets
+        the inlet pressure so that the engine's own brake torque meets the demand, within the full-load inlet
+        pressure (:mod:`pmodes.drive.simulation`, step 8; gasoline vehicle runs without the dataset transform).
+    calibration : CalibrationTables or None
+        Spark-offset and extra-EGR tables over engine speed x load on top of the ECU's base maps
+        (:mod:`pmodes.drive.calibration_tables`; ``python -m pmodes drive --calibration FILE.json``); the
+        table's spark offset adds to ``spark_offset_deg``. None (default): none. The commanded dilution with the
+        swept internal EGR must stay within [0, 0.4].
     """
 
     spark_offset_deg: float = 0.0
@@ -85,6 +100,8 @@ class DriveSettings:
     start_temperature_k: float | None = None
     fuel_flow_scale: float = 1.0
     rpm_scale: float = 1.0
+    torque_control: str = "open"
+    calibration: CalibrationTables | None = None
 
     def __post_init__(self):
         _check_range("spark_offset_deg", self.spark_offset_deg, -20.0, 20.0)
@@ -108,6 +125,16 @@ class DriveSettings:
         if not isinstance(self.decel_fuel_cutoff, bool):
             raise ValueError(f"DriveSettings.decel_fuel_cutoff = {self.decel_fuel_cutoff!r} is not allowed: "
                              "expected True or False")
+        if self.torque_control not in TORQUE_CONTROL_MODES:
+            raise ValueError(f"DriveSettings.torque_control = {self.torque_control!r} is not allowed: expected one "
+                             f"of {TORQUE_CONTROL_MODES}")
+        if self.calibration is not None:
+            if not isinstance(self.calibration, CalibrationTables):
+                raise ValueError(f"DriveSettings.calibration = {type(self.calibration).__name__} is not allowed: "
+                                 "expected a pmodes.drive.calibration_tables.CalibrationTables or None")
+            self.calibration.check_total_egr(self.internal_egr_fraction,
+                                             lambda u: external_egr(u, self.internal_egr_fraction),
+                                             field="DriveSettings.calibration.egr_fraction")
         p_v = self.relative_humidity * float(saturation_pressure_pa(self.ambient_temperature_k))
         if p_v > 0.1 * self.ambient_pressure_pa:
             raise ValueError(f"DriveSettings.relative_humidity = {self.relative_humidity!r} is not allowed at "

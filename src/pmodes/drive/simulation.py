@@ -36,6 +36,14 @@ Pipeline of :func:`simulate` (docs/design.md §3.2-3.3)
        ``external_egr_fraction``; the engine sums them); the extra friction of a cold engine is taken off the
        brake side (:func:`apply_cold_friction`); outputs per second (:func:`assemble_series`,
        :mod:`pmodes.drive.columns`) and totals (:func:`pmodes.drive.fuel_economy.drive_totals`).
+       Torque-based ECU (``DriveSettings.torque_control = "closed"``, :func:`torque_controlled_run`,
+       :mod:`pmodes.drive.torque_structure`): steps 6-8 are repeated in secant passes over the whole run, each
+       in time order, on the inlet pressure of every fuelled second with a positive demand, until the brake
+       torque meets the demand (plus the cold friction) within 0.1 % or :data:`TORQUE_CONTROL_ITERATIONS`
+       steps; the ECU's load, EGR, fuel and spark follow the inlet pressure, the idle is held by the same loop
+       (idle-air controller off), and the last pass is the run. Default ``open``: the nominal torque map above.
+    Calibration tables (``DriveSettings.calibration``, :mod:`pmodes.drive.calibration_tables`): a spark offset
+       added to the swept one (step 6) and an EGR fraction added to the ECU's EGR map, per (speed, load).
 
 Diesel vehicles
     A row whose ``fuel`` is ``diesel`` is driven with the diesel engine and the diesel ECU (no throttle: the
@@ -61,10 +69,16 @@ from pmodes.drive.calibration import friction_mep_pa
 from pmodes.drive.columns import DIESEL_OUTPUT_COLUMNS, ENGINE_OUTPUT_COLUMNS
 from pmodes.drive.fuel_economy import drive_totals
 from pmodes.drive.lambda_control import SENSOR_LIGHT_OFF_S, closed_loop_fuel
-from pmodes.drive.maps import EcuMaps
+from pmodes.drive.maps import MIN_INLET_PRESSURE_PA, EcuMaps
 from pmodes.drive.nominal import NOMINAL
 from pmodes.drive.result import DriveResult
 from pmodes.drive.settings import DriveSettings
+from pmodes.drive.torque_structure import (
+    TORQUE_CONTROL_ITERATIONS,
+    TORQUE_TOLERANCE,
+    analytic_torque_slope_nm_per_pa,
+    next_inlet_pressure_pa,
+)
 from pmodes.drive.transient import IDLE_AIR_LIMITS, IDLE_CONTROL_GAIN, run_in_sequence
 from pmodes.drive.vehicles import default_vehicle, drive_vehicle, engine_and_maps, vehicle_fuel
 from pmodes.drive.warmup import (
@@ -165,14 +179,19 @@ def simulate(cycle, vehicle: Vehicle | None = None, settings: DriveSettings | No
     fuel = vehicle_fuel(vehicle) if fuel is None else fuel
     engine, maps = engine_and_maps(vehicle, fuel)
     _check_timing_offsets(settings, engine, vehicle)
+    _check_ecu_modes(settings, engine, vehicle, cycle)
     points = _operating_points(cycle, vehicle, engine, maps, settings)
     # dataset transform (test-data-2): engine speed x rpm_scale (1 in the paper protocol)
     points = replace(points, rpm=points.rpm * settings.rpm_scale)
     points, charge, coolant_k, cold_friction_pa = warm_up(points, engine, maps, settings, fuel)
-    inputs = _engine_inputs(points, charge, engine, maps, settings, coolant_k)
-    idle, idle_demand = _idle_control(points, vehicle, settings, cold_friction_pa, engine)
-    out, matrix, idle_air = _run_engine(inputs, points, charge, maps, settings, idle, idle_demand, engine, fuel,
-                                        step_deg, n_slices)
+    if settings.torque_control == "closed":
+        points, charge, coolant_k, cold_friction_pa, inputs, out, matrix, idle_air = torque_controlled_run(
+            points, coolant_k, cold_friction_pa, engine, maps, settings, fuel, step_deg, n_slices)
+    else:
+        inputs = _engine_inputs(points, charge, engine, maps, settings, coolant_k)
+        idle, idle_demand = _idle_control(points, vehicle, settings, cold_friction_pa, engine)
+        out, matrix, idle_air = _run_engine(inputs, points, charge, maps, settings, idle, idle_demand, engine, fuel,
+                                            step_deg, n_slices)
     charge = replace(charge, inlet_pressure_pa=matrix[:, INP_INLET_PRESSURE_PA],
                      air_per_cycle_kg=matrix[:, INP_AIR_MASS_KG])
     out = apply_cold_friction(out, cold_friction_pa, points.rpm, engine)
@@ -193,6 +212,21 @@ def _check_timing_offsets(settings: DriveSettings, engine: EngineGeometry, vehic
     if engine.combustion != "ci" and settings.injection_offset_deg != 0.0:
         raise ValueError(f"DriveSettings.injection_offset_deg = {settings.injection_offset_deg!r} is not allowed "
                          f"for the gasoline vehicle {vehicle.vehicle_id!r}: use spark_offset_deg")
+
+
+def _check_ecu_modes(settings: DriveSettings, engine: EngineGeometry, vehicle: Vehicle, cycle) -> None:
+    """The torque-based ECU and the calibration tables are for gasoline vehicle runs (the closed mode also
+    without the dataset transform, which drives the engine off its torque on purpose)."""
+    if settings.torque_control == "closed":
+        why = ("a dyno trace (it fixes the fuel, there is no torque demand)" if not isinstance(cycle, DriveCycle)
+               else f"the diesel vehicle {vehicle.vehicle_id!r} (its load is the fuel)" if engine.combustion == "ci"
+               else "the dataset transform (fuel_flow_scale, rpm_scale != 1)"
+               if settings.fuel_flow_scale != 1.0 or settings.rpm_scale != 1.0 else None)
+        if why:
+            raise ValueError(f"DriveSettings.torque_control = 'closed' is not allowed with {why}: expected 'open'")
+    if settings.calibration is not None and engine.combustion == "ci":
+        raise ValueError(f"DriveSettings.calibration is not allowed for the diesel vehicle {vehicle.vehicle_id!r}: "
+                         "the tables hold spark offsets and EGR of a gasoline engine")
 
 
 def check_trace_speeds(cycle: DriveCycle, vehicle: Vehicle, gear_ratio_scale: float = 1.0) -> None:
@@ -277,6 +311,8 @@ def vehicle_operating_points(cycle: DriveCycle, vehicle: Vehicle, maps: EcuMaps,
 def _charge(engine, maps, settings, rpm, load, p_in, water_fraction) -> Charge:
     """EGR map, commanded dilution, charge temperature and trapped air at a given load and inlet pressure."""
     egr = external_egr(load, settings.internal_egr_fraction, engine.combustion)
+    if settings.calibration is not None:  # the calibrator's EGR on top of the ECU map
+        egr = egr + settings.calibration.egr_fraction_at(rpm, load)
     dilution = commanded_dilution(settings.internal_egr_fraction, egr)
     t_in = charge_temperature_k(settings.ambient_temperature_k, p_in, settings.ambient_pressure_pa,
                                 maps.turbocharged)
@@ -388,17 +424,12 @@ def warm_up(points: OperatingPoints, engine: EngineGeometry, maps: EcuMaps, sett
     charge = ecu_charge(points, engine, maps, settings, fuel)
     if settings.start_temperature_k is None:
         return points, charge, np.full(n, THERMOSTAT_K), np.zeros(n)
-    displacement_m3 = engine.displacement_l * 1e-3
     hot_fmep_pa = _hot_friction_mep_pa(engine, points.rpm)
     extra_pa = np.zeros(n)
     base = points
     for _ in range(2):
-        fuel_w = charge.fuel_per_cycle_kg * engine.n_cylinders * points.rpm / 120.0 * fuel.lhv_J_per_kg
-        friction_w = (hot_fmep_pa + extra_pa) * displacement_m3 * points.rpm / 120.0
-        coolant = coolant_temperature_k(settings.start_temperature_k, settings.ambient_temperature_k,
-                                        COOLANT_HEAT_FRACTION * fuel_w + friction_w, engine.displacement_l)
-        factor = cold_friction_factor(oil_temperature_k(coolant, float(settings.start_temperature_k)))
-        extra_pa = (factor - 1.0) * hot_fmep_pa
+        coolant, extra_pa = cold_engine_state(engine, settings, fuel, points.rpm, charge.fuel_per_cycle_kg,
+                                              hot_fmep_pa, extra_pa)
         if base.fuel_per_cycle_kg is None and engine.combustion != "ci":
             load, p_in = inlet_pressure_command(maps, base.rpm / settings.rpm_scale,
                                                 base.torque_demand_nm + _mep_torque_nm(extra_pa, engine),
@@ -407,6 +438,19 @@ def warm_up(points: OperatingPoints, engine: EngineGeometry, maps: EcuMaps, sett
             points = replace(base, load=load, inlet_pressure_pa=p_in)
         charge = ecu_charge(points, engine, maps, settings, fuel)
     return points, charge, coolant, extra_pa
+
+
+def cold_engine_state(engine: EngineGeometry, settings: DriveSettings, fuel: Fuel, rpm, fuel_per_cycle_kg,
+                      hot_fmep_pa, extra_pa):
+    """One warm-up pass from a cold start: the coolant temperature of every second [K] from the heat of the
+    given fuel and friction (``extra_pa``: the cold friction mep above the hot one of the pass before), and the
+    new cold friction mep above the hot one [Pa], as ``(coolant_temperature_k, extra_friction_pa)``."""
+    fuel_w = fuel_per_cycle_kg * engine.n_cylinders * rpm / 120.0 * fuel.lhv_J_per_kg
+    friction_w = (hot_fmep_pa + extra_pa) * (engine.displacement_l * 1e-3) * rpm / 120.0
+    coolant = coolant_temperature_k(settings.start_temperature_k, settings.ambient_temperature_k,
+                                    COOLANT_HEAT_FRACTION * fuel_w + friction_w, engine.displacement_l)
+    factor = cold_friction_factor(oil_temperature_k(coolant, float(settings.start_temperature_k)))
+    return coolant, (factor - 1.0) * hot_fmep_pa
 
 
 def _mep_torque_nm(mep_pa, engine: EngineGeometry):
@@ -465,6 +509,8 @@ def _engine_inputs(points, charge, engine, maps, settings, coolant_k) -> dict:
     """The engine core's per-point inputs (all but the residual temperature)."""
     ci = engine.combustion == "ci"
     offset = settings.injection_offset_deg if ci else settings.spark_offset_deg
+    if settings.calibration is not None:  # the calibrator's spark table on top of the swept offset
+        offset = offset + settings.calibration.spark_offset_at(points.rpm, charge.load)
     timing_name = "injection_timing_deg_btdc" if ci else "spark_advance_deg_btdc"
     omega = float(specific_humidity_kg_per_kg(settings.ambient_temperature_k, settings.relative_humidity,
                                               settings.ambient_pressure_pa))
@@ -495,6 +541,48 @@ def _run_engine(inputs, points, charge, maps, settings, idle, idle_demand, engin
     idle_air = run_in_sequence(matrix, params, table, out, residual_lag, 400.0, 1500.0, np.asarray(idle, dtype=np.bool_),
                                np.asarray(idle_demand, dtype=float), IDLE_CONTROL_GAIN, *IDLE_AIR_LIMITS, p_cap)
     return unpack_outputs(out, matrix), matrix, idle_air
+
+
+def torque_controlled_run(points: OperatingPoints, coolant_k, cold_friction_pa, engine: EngineGeometry,
+                          maps: EcuMaps, settings: DriveSettings, fuel: Fuel, step_deg: float, n_slices: int):
+    """The torque-based ECU (``torque_control = "closed"``, :mod:`pmodes.drive.torque_structure`): the inlet
+    pressure of every fuelled second with a positive demand is solved, by secant passes over the whole run, for
+    the engine's brake torque (after the cold friction) to meet the demand, within [closed throttle, full load];
+    the ECU's load (the inlet pressure on its axis), and so EGR, phi target, fuel (lambda control) and spark,
+    follow the inlet pressure; the other seconds keep the open-loop command (closed throttle). The torque
+    structure also holds the idle, so the idle-air controller is off. After a cold start the coolant and the
+    cold friction are recomputed from each pass's fuel. Returns ``(points, charge, coolant_k, cold_friction_pa,
+    inputs, out, matrix, idle_air)`` of the last pass, one consistent run in time order."""
+    n = points.rpm.size
+    demand = np.nan_to_num(np.asarray(points.torque_demand_nm, dtype=float))
+    controlled = ~np.asarray(points.fuel_cutoff, dtype=bool) & (demand > 0.0)
+    p_high = maps.max_inlet_pressure(points.rpm) * (settings.ambient_pressure_pa / NOMINAL.ambient_pressure_pa)
+    p_low = np.minimum(MIN_INLET_PRESSURE_PA, p_high)
+    no_idle = np.zeros(n, dtype=bool)
+    hot_fmep_pa = _hot_friction_mep_pa(engine, points.rpm) if settings.start_temperature_k is not None else None
+    p_in = np.asarray(points.inlet_pressure_pa, dtype=float)
+    previous = (None, None)
+    for iteration in range(TORQUE_CONTROL_ITERATIONS + 1):
+        points = replace(points, load=maps.load_for_inlet_pressure(points.rpm, p_in), inlet_pressure_pa=p_in)
+        charge = ecu_charge(points, engine, maps, settings, fuel)
+        inputs = _engine_inputs(points, charge, engine, maps, settings, coolant_k)
+        out, matrix, idle_air = _run_engine(inputs, points, charge, maps, settings, no_idle, np.zeros(n), engine,
+                                            fuel, step_deg, n_slices)
+        target = demand + _mep_torque_nm(cold_friction_pa, engine)  # the core's (hot) brake torque
+        torque = out["brake_torque_nm"]
+        free = controlled & (p_in > p_low) & (p_in < p_high)
+        error = np.abs(torque - target) / np.maximum(np.abs(target), 1.0)
+        if iteration == TORQUE_CONTROL_ITERATIONS or not np.any(free & (error > TORQUE_TOLERANCE)):
+            break
+        slope = analytic_torque_slope_nm_per_pa(out["gross_indicated_torque_nm"], p_in, engine.displacement_l * 1e-3)
+        p_next = np.where(controlled, next_inlet_pressure_pa(p_in, torque, target, slope, p_low, p_high, *previous),
+                          p_in)
+        previous = (p_in, torque)
+        p_in = p_next
+        if hot_fmep_pa is not None:
+            coolant_k, cold_friction_pa = cold_engine_state(engine, settings, fuel, points.rpm,
+                                                            charge.fuel_per_cycle_kg, hot_fmep_pa, cold_friction_pa)
+    return points, charge, coolant_k, cold_friction_pa, inputs, out, matrix, idle_air
 
 
 # ------------------------------------------------------------------------------------------- series
