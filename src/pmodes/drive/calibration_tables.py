@@ -98,7 +98,7 @@ def _table(field, values, shape, low, high, unit):
     bad = ~np.isfinite(t) | (t < low) | (t > high)
     if bad.any():
         i, j = (int(k) for k in np.argwhere(bad)[0])
-        raise ValueError(f"CalibrationTables.{field}[{i}][{j}] = {t[i, j]!r} is not allowed: expected a finite "
+        raise ValueError(f"CalibrationTables.{field}[{i}][{j}] = {float(t[i, j])!r} is not allowed: expected a finite "
                          f"number in [{low:g}, {high:g}] {unit}")
     return tuple(tuple(float(v) for v in row) for row in t)
 

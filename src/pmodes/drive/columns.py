@@ -10,8 +10,8 @@ ML columns
     (:data:`DIESEL_ML_INPUT_COLUMNS`, :func:`ml_input_columns`).
 Dilution
     Three columns, three quantities: ``internal_egr_fraction`` is the swept internal EGR (valve timing,
-    ``DriveSettings.internal_egr_fraction``), ``external_egr_fraction`` the ECU's EGR map, and
-    ``commanded_egr_fraction`` their sum, the dilution the engine core is commanded. The ML input
+    ``DriveSettings.internal_egr_fraction``), ``external_egr_fraction`` the ECU's EGR map (plus the calibration
+    table's, if any), and ``commanded_egr_fraction`` their sum, the dilution the engine core is commanded. The ML input
     ``residual_fraction`` is the total trapped residual the engine core reports (the commanded dilution plus
     the clearance-volume gas).
 """
