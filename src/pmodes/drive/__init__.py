@@ -16,6 +16,9 @@ Modules
     :mod:`~pmodes.drive.warmup`       coolant warm-up, cylinder wall, cold friction, soak
     :mod:`~pmodes.drive.transient`    the engine cycles in time order: own residual heat, idle-speed control
     :mod:`~pmodes.drive.ftp`          :func:`simulate_ftp75`, the FTP-75 procedure (cold start, soak, bags)
+    :mod:`~pmodes.drive.torque_structure` the torque-based ECU (``torque_control = "closed"``): secant steps
+    :mod:`~pmodes.drive.calibration_tables` :class:`CalibrationTables`: spark/EGR tables over speed x load
+    :mod:`~pmodes.drive.retard_baseline` :func:`uniform_retard_for_no_limit`, the uniform-retard NO baseline
     :mod:`~pmodes.drive.cli`          ``python -m pmodes drive``
 
 The humidity formulas are :mod:`pmodes.thermo.humidity`. The time constants of the carried state
@@ -28,6 +31,7 @@ from pmodes.drive import simulation as _simulation
 from pmodes.drive.actuators import external_egr, target_phi
 from pmodes.drive.air import charge_temperature_k, trapped_air_mass_kg
 from pmodes.drive.calibration import calibrate, engine_for
+from pmodes.drive.calibration_tables import CalibrationTables, load_calibration_tables
 from pmodes.drive.columns import (
     DIESEL_ML_INPUT_COLUMNS,
     DIESEL_OUTPUT_COLUMNS,
@@ -53,6 +57,7 @@ from pmodes.drive.ftp import FtpResult, simulate_ftp75
 from pmodes.drive.maps import EcuMaps
 from pmodes.drive.nominal import NOMINAL, Nominal
 from pmodes.drive.result import DriveResult
+from pmodes.drive.retard_baseline import UniformRetard, uniform_retard_for_no_limit
 from pmodes.drive.settings import DriveSettings
 from pmodes.drive.simulation import simulate
 from pmodes.drive.vehicles import (
@@ -69,6 +74,10 @@ __all__ = [
     "DriveResult",
     "simulate",
     "simulate_ftp75",
+    "CalibrationTables",
+    "load_calibration_tables",
+    "UniformRetard",
+    "uniform_retard_for_no_limit",
     "FtpResult",
     "default_vehicle",
     "drive_vehicle",
