@@ -14,11 +14,12 @@ from experiments.schemas import register_schemas
 __all__ = ["compose_config"]
 
 
-def compose_config(overrides: Sequence[str] = (), return_hydra_config: bool = False):
-    """The composed ``config.yaml`` with ``overrides`` (Hydra override syntax)."""
+def compose_config(overrides: Sequence[str] = (), return_hydra_config: bool = False, config_name: str = "config"):
+    """The composed ``<config_name>.yaml`` (``config``: experiments.run; ``calibrate``: experiments.calibrate)
+    with ``overrides`` (Hydra override syntax)."""
     from hydra import compose, initialize_config_dir
 
     register_resolvers()
     register_schemas()
     with initialize_config_dir(version_base="1.3", config_dir=str(conf_dir()), job_name="maltese"):
-        return compose("config", overrides=list(overrides), return_hydra_config=return_hydra_config)
+        return compose(config_name, overrides=list(overrides), return_hydra_config=return_hydra_config)
