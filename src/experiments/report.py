@@ -99,18 +99,66 @@ def _size_section(uri) -> list[str]:
 
 
 def _accurate_section(uri) -> list[str]:
+    """experiment=accurate: the latest run per training size (47,104 points, and e.g. the 23,552-point run)."""
     runs = analysis.study_runs("accurate", uri)
     if runs.empty:
         return []
-    tidy = analysis.tidy_metrics(runs.tail(1))
-    out = ["## The accurate surrogate (`experiment=accurate`, beyond the paper)", ""]
-    for metric in ("mape", "r"):
-        rows = {t: analysis.metric_table(tidy, t, metric, index="model").iloc[0]
-                for t in ("test_1a", "test_1b", "test_1c") if (tidy.test_set == t).any()}
-        if rows:
-            out += [f"{'MAPE [%]' if metric == 'mape' else 'Pearson r'} by test set:", "",
-                    _markdown(pd.DataFrame(rows).T, 4 if metric == "r" else 2), ""]
+    runs = runs.sort_values("start_time")
+    if "params.train.n_points" in runs:
+        runs = runs.groupby("params.train.n_points", sort=False).tail(1)
+    out = ["## The accurate surrogate (`experiment=accurate`, beyond the paper)", "",
+           "Targets: MAPE T_exh and torque <= 0.5 %, p_exh and CO <= 1 %, NO <= 3 %, r >= 0.995 on test_1a, 1b "
+           "and 1c; with at most 24,000 points every output but NO <= 1 %, NO <= 5 %.", ""]
+    for _, run in runs.iterrows():
+        tidy = analysis.tidy_metrics(pd.DataFrame([run]))
+        points = run.get("params.train.n_points", "?")
+        out += [f"Run {str(run.run_id)[:8]}, {points} training points:", ""]
+        for metric in ("mape", "r"):
+            rows = {t: analysis.metric_table(tidy, t, metric, index="model").iloc[0]
+                    for t in ("test_1a", "test_1b", "test_1c") if (tidy.test_set == t).any()}
+            if rows:
+                out += [f"{'MAPE [%]' if metric == 'mape' else 'Pearson r'} by test set:", "",
+                        _markdown(pd.DataFrame(rows).T, 4 if metric == "r" else 3), ""]
     return out
+
+
+def _out_of_range_section(uri) -> list[str]:
+    """experiment=out_of_range: coverage and flags per set, unflagged vs flagged MAPE, the adaptation variants."""
+    runs = analysis.study_runs("out_of_range", uri)
+    if runs.empty:
+        return []
+    row = runs.sort_values("start_time").iloc[-1]  # the latest
+    outputs = [o for o in ("exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm")
+               if f"metrics.test_1a/mape/{o}" in row]
+    sets = [s for s in ("val", "test_1a", "test_1b", "test_1c", "test_2") if f"metrics.{s}/flagged_fraction" in row]
+
+    def cell(key):
+        value = row.get(f"metrics.{key}")
+        return float(value) if value is not None and not pd.isna(value) else math.nan
+
+    coverage = pd.DataFrame({o: [cell(f"{s}/coverage90/{o}") for s in sets] for o in outputs},
+                            index=pd.Index(sets, name="set"))
+    coverage["flagged_fraction"] = [cell(f"{s}/flagged_fraction") for s in sets]
+    parts = pd.DataFrame({o: [cell(f"test_1a/mape/{o}"), cell(f"test_2/mape/{o}"), cell(f"test_2_unflagged/mape/{o}"),
+                              cell(f"test_2_flagged/mape/{o}"), cell(f"test_2/flagged_error_share/{o}")]
+                          for o in outputs},
+                         index=pd.Index(["test_1a", "test_2", "test_2 unflagged", "test_2 flagged",
+                                         "flagged share of the error"], name="MAPE [%]"))
+    variants = sorted({k.split("/")[0][len("metrics.test_2_adapted_"):] for k in row.index
+                       if k.startswith("metrics.test_2_adapted_") and "/mape/" in k})
+    adapt = pd.DataFrame({o: [cell(f"test_2/mape/{o}")] + [cell(f"test_2_adapted_{v}/mape/{o}") for v in variants]
+                          for o in outputs}, index=pd.Index(["before"] + variants, name="variant"))
+    adapt["held-out stretch"] = [math.nan] + [cell(f"transfer/{v}/holdout_mape_mean") for v in variants]
+    chosen = row.get("params.transfer.chosen_variant")
+    return ["## Outside the training range: intervals, the range flag, adaptation (`experiment=out_of_range`)", "",
+            f"Run {str(row.run_id)[:8]}. Share of points inside their 90 % interval per output (target 0.85-0.95 "
+            "on test_1a/1b/1c), and the share flagged out of range (target at most 0.05 on test_1a/1b/1c):", "",
+            _markdown(coverage, 3), "",
+            "test-data-2 (held-out cases) split by the flag (target: unflagged MAPE within 2 x test_1a's):", "",
+            _markdown(parts, 3), "",
+            f"Adaptation to test-data-2 with 1,200 s of its first case, each variant on the held-out cases "
+            f"(MAPE [%]); chosen on the cycle's last 300 s: **{chosen}** (paper: within "
+            f"{PAPER['transfer_after_max']} % after adaptation):", "", _markdown(adapt, 2), ""]
 
 
 def _transfer_section(uri) -> list[str]:
@@ -159,5 +207,5 @@ def results_markdown(tracking_uri: str | None = None) -> str:
     lines = ["# MaLTESE study results beside the paper", "",
              f"Read from MLflow ({store_name(uri)}) by `experiments.report`; paper: Aithal & Balaprakash, MaLTESE.",
              ""]
-    lines += _methods_section(uri) + _size_section(uri) + _accurate_section(uri) + _transfer_section(uri)
+    lines += _methods_section(uri) + _size_section(uri) + _accurate_section(uri) + _out_of_range_section(uri) + _transfer_section(uri)
     return "\n".join(lines) + "\n"
