@@ -102,3 +102,34 @@ def test_the_out_of_range_figure_shows_the_run(out_of_range, tmp_path):
     assert len(titles) == 10  # before and after adaptation x five outputs
     assert sum(t.startswith("before adaptation") for t in titles) == 5
     assert sum(t.startswith("after adaptation") for t in titles) == 5
+
+
+def test_retrain_puts_the_adaptation_rows_first_only_for_a_model_that_stops_early_on_its_last_rows():
+    from types import SimpleNamespace
+
+    from experiments import adaptation
+
+    seen = {}
+
+    class Model:
+        def __init__(self, early_stopping_patience=None):
+            self.early_stopping_patience = early_stopping_patience
+
+        def get_params(self, deep=False):
+            return {"early_stopping_patience": self.early_stopping_patience}
+
+        def set_params(self, **params):
+            self.__dict__.update(params)
+            return self
+
+    def fit_fn(model, X, y):
+        seen["X"] = X
+
+    train = SimpleNamespace(X=np.zeros((3, 1)), y=np.zeros((3, 1)))
+    adapt = SimpleNamespace(X=np.ones((2, 1)), y=np.ones((2, 1)))
+    adaptation.adapt(Model(), {"method": "retrain"}, adapt, None, train, 0, fit_fn)
+    assert seen["X"][:, 0].tolist() == [0, 0, 0, 1, 1]  # the paper's order: training points, then adaptation
+    adaptation.adapt(Model(8), {"method": "retrain", "adapt_weight": 2}, adapt, None, train, 0, fit_fn)
+    assert seen["X"][:, 0].tolist() == [1, 1, 1, 1, 0, 0, 0]  # early stopping watches the training cases
+    with pytest.raises(ValueError, match="adapt_weight"):
+        adaptation.adapt(Model(), {"method": "retrain", "adapt_weight": 0}, adapt, None, train, 0, fit_fn)

@@ -93,7 +93,12 @@ def adapt(model, variant, fit_data, holdout, train, seed, fit_fn):
         if isinstance(weight, bool) or not isinstance(weight, int) or weight < 1:
             raise ValueError(f"transfer adapt_weight must be a positive whole number of repeats; got {weight!r}")
         adapted = clone(model)
-        fit_fn(adapted, np.vstack([train.X] + [fit_data.X] * weight), np.vstack([train.y] + [fit_data.y] * weight))
+        X_parts, y_parts = [train.X] + [fit_data.X] * weight, [train.y] + [fit_data.y] * weight  # the paper's order
+        if getattr(model, "early_stopping_patience", None) is not None:
+            # a model that stops early on the *last* rows of its data (DNNRegressor's validation_fraction) must
+            # stop on training cases, not on the adaptation cycle: the adaptation rows go first
+            X_parts, y_parts = X_parts[1:] + X_parts[:1], y_parts[1:] + y_parts[:1]
+        fit_fn(adapted, np.vstack(X_parts), np.vstack(y_parts))
     else:
         raise ValueError(f"transfer.method must be auto, finetune, retrain or select; got {method!r}")
     return adapted, time.perf_counter() - t0, method
