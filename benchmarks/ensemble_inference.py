@@ -5,7 +5,8 @@ The members are trained for one epoch on ``surrogate.synthetic.make_engine_like`
 not depend on the weights); the timing is the median of ``--repeats`` calls of ``predict`` on ``--n-test``
 configurations, on ``--threads`` torch threads.
 
-    PYTHONPATH=src python benchmarks/ensemble_inference.py --members 3 --units 128 --layers 4 --json
+    PYTHONPATH=src python benchmarks/ensemble_inference.py --members 3 --units 128 --layers 3 --activation silu --json
+    (experiment=accurate's ensemble)
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ import time
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--members", type=int, default=3)
-    ap.add_argument("--layers", type=int, default=4)
+    ap.add_argument("--layers", type=int, default=3)
     ap.add_argument("--units", type=int, default=128)
+    ap.add_argument("--activation", default="silu", help="relu | tanh | silu | gelu (experiment=accurate: silu)")
     ap.add_argument("--n-test", type=int, default=96_000, help="configurations per predict call")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--threads", type=int, default=1)
@@ -35,9 +37,10 @@ def main(argv=None):
     torch.set_num_threads(args.threads)
     X, y = make_engine_like(4_000, random_state=0)
     Xt, _ = make_engine_like(args.n_test, random_state=1)
-    model = DNNEnsemble(n_members=args.members, hidden_layers=args.layers, units=args.units, epochs=1,
+    model = DNNEnsemble(n_members=args.members, hidden_layers=args.layers, units=args.units, epochs=1, activation=args.activation,
                         batch_size=256, num_threads=args.threads, random_state=0, target_transform="log").fit(X, y)
-    result = {"members": args.members, "layers": args.layers, "units": args.units, "threads": args.threads,
+    result = {"members": args.members, "layers": args.layers, "units": args.units, "activation": args.activation,
+              "threads": args.threads,
               "n_test": args.n_test}
     for label, kw in (("mean", {}), ("mean_std", {"return_std": True})):
         model.predict(Xt[:100], **kw)
