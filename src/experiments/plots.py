@@ -146,6 +146,30 @@ def _spans_decades(values, decades: float = 2.0) -> bool:
     return values.size > 0 and values.min() > 0 and np.log10(values.max() / values.min()) > decades
 
 
+def _finish_panel(ax, obs, pred, title: str, unit: str, extra: str = "", fontsize: float = 8) -> None:
+    """An observed-vs-predicted panel's axes (log where the values span decades), its 1:1 line, and r and MAPE
+    (plus ``extra`` lines) in a box."""
+    both = np.concatenate([obs, pred])
+    both = both[np.isfinite(both)]
+    log = _spans_decades(both)
+    if log:
+        both = both[both > 0]
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    lo, hi = both.min(), both.max()
+    ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.text(0.04, 0.96, f"r = {_pearson(obs, pred):.4f}\nMAPE = {_mape(obs, pred):.2f} %" + extra,
+            transform=ax.transAxes, va="top", fontsize=fontsize,
+            bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel(f"observed [{unit}]" if unit else "observed", fontsize=8)
+    ax.set_ylabel(f"predicted [{unit}]" if unit else "predicted", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(alpha=0.3, which="both" if log else "major")
+
+
 def scatter_figure(tables: dict, run) -> "object":
     """Observed vs predicted, one row per test set, one column per output (paper order).
 
@@ -162,28 +186,10 @@ def scatter_figure(tables: dict, run) -> "object":
         for j, output in enumerate(outputs):
             ax = axes[i, j]
             unit, factor = output_unit(output)
-            obs = table[f"observed_{output}"].to_numpy(float)
-            pred = table[f"predicted_{output}"].to_numpy(float)
-            ax.scatter(obs * factor, pred * factor, s=3, alpha=0.35, lw=0, color="#1f77b4", rasterized=True)
-            both = np.concatenate([obs, pred]) * factor
-            both = both[np.isfinite(both)]
-            log = _spans_decades(both)
-            if log:
-                both = both[both > 0]
-                ax.set_xscale("log")
-                ax.set_yscale("log")
-            lo, hi = both.min(), both.max()
-            ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
-            ax.set_xlim(lo, hi)
-            ax.set_ylim(lo, hi)
-            ax.text(0.04, 0.96, f"r = {_pearson(obs, pred):.4f}\nMAPE = {_mape(obs, pred):.2f} %",
-                    transform=ax.transAxes, va="top", fontsize=8,
-                    bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
-            ax.set_title(f"{test_set}: {output_label(output, False)}", fontsize=9)
-            ax.set_xlabel(f"observed [{unit}]" if unit else "observed", fontsize=8)
-            ax.set_ylabel(f"predicted [{unit}]" if unit else "predicted", fontsize=8)
-            ax.tick_params(labelsize=7)
-            ax.grid(alpha=0.3, which="both" if log else "major")
+            obs = table[f"observed_{output}"].to_numpy(float) * factor
+            pred = table[f"predicted_{output}"].to_numpy(float) * factor
+            ax.scatter(obs, pred, s=3, alpha=0.35, lw=0, color="#1f77b4", rasterized=True)
+            _finish_panel(ax, obs, pred, f"{test_set}: {output_label(output, False)}", unit)
     fig.suptitle(f"Observed vs predicted: {run_label(run)}", fontsize=10)
     fig.tight_layout()
     runs_footer(fig, pd.DataFrame([run]), "MLflow run shown")
@@ -217,27 +223,10 @@ def out_of_range_figure(before: pd.DataFrame, after: pd.DataFrame | None, run, l
             if (~flag_in).any():
                 ax.scatter(obs[~flag_in], pred[~flag_in], s=4, lw=0, alpha=0.7, color="#d62728", rasterized=True,
                            label="flagged out of range")
-            both = np.concatenate([obs, pred])
-            both = both[np.isfinite(both)]
-            log = _spans_decades(both)
-            if log:
-                both = both[both > 0]
-                ax.set_xscale("log")
-                ax.set_yscale("log")
-            lo, hi = both.min(), both.max()
-            ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
-            ax.set_xlim(lo, hi)
-            ax.set_ylim(lo, hi)
-            text = f"r = {_pearson(obs, pred):.4f}\nMAPE = {_mape(obs, pred):.2f} %"
+            extra = ""
             if flag_in.any() and (~flag_in).any():
-                text += f"\nunflagged: {_mape(obs[flag_in], pred[flag_in]):.2f} %"
-            ax.text(0.04, 0.96, text, transform=ax.transAxes, va="top", fontsize=7.5,
-                    bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9})
-            ax.set_title(f"{what}: {output_label(output, False)}", fontsize=9)
-            ax.set_xlabel(f"observed [{unit}]" if unit else "observed", fontsize=8)
-            ax.set_ylabel(f"predicted [{unit}]" if unit else "predicted", fontsize=8)
-            ax.tick_params(labelsize=7)
-            ax.grid(alpha=0.3, which="both" if log else "major")
+                extra = f"\nunflagged: {_mape(obs[flag_in], pred[flag_in]):.2f} %"
+            _finish_panel(ax, obs, pred, f"{what}: {output_label(output, False)}", unit, extra, fontsize=7.5)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, labels, loc="upper right", fontsize=8, markerscale=3, framealpha=0.9)
