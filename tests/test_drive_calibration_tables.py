@@ -16,6 +16,7 @@ from pmodes.drive.calibration_tables import (
     DEFAULT_RPM_BREAKPOINTS,
     CalibrationTables,
     bilinear_clamped,
+    bilinear_weights,
     load_calibration_tables,
 )
 from pmodes.vehicle import DriveCycle, load_cycle
@@ -209,3 +210,21 @@ def test_the_cli_refuses_a_bad_table_file_with_exit_2(tmp_path, capsys):
     too_much = write(tmp_path / "egr.json", egr_fraction=[[0.3] * 8] * 8)
     assert main(["drive", "--cycle", "udds", "--calibration", str(too_much)]) == 2
     assert f"--calibration {too_much}" in capsys.readouterr().err
+
+
+def test_a_table_taking_off_more_than_the_ecu_map_s_egr_is_refused():
+    """At closed throttle the ECU map is 0 (4u(1-u)): a table of -0.03 leaves the total at 0.02 >= 0 but asks
+    the EGR valve for a negative flow, which the engine core refuses; say so before any run."""
+    with pytest.raises(ValueError, match=r"load = 0: external EGR -0.03 .* not allowed"):
+        drive.DriveSettings(calibration=CalibrationTables.uniform(egr_fraction=-0.03))
+
+
+def test_bilinear_weights_reproduce_the_lookup():
+    rng = np.random.default_rng(3)
+    table = rng.uniform(-5.0, 5.0, (8, 8))
+    rpm, load = rng.uniform(300.0, 6000.0, 40), rng.uniform(-0.2, 1.2, 40)  # inside and outside (clamped)
+    weights = bilinear_weights(DEFAULT_RPM_BREAKPOINTS, DEFAULT_LOAD_BREAKPOINTS, rpm, load)
+    assert weights.shape == (40, 64) and np.allclose(weights.sum(axis=1), 1.0) and (weights >= 0.0).all()
+    assert np.allclose(weights @ table.ravel(),
+                       bilinear_clamped(DEFAULT_RPM_BREAKPOINTS, DEFAULT_LOAD_BREAKPOINTS, table, rpm, load),
+                       rtol=0, atol=1e-12)

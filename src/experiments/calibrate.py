@@ -12,6 +12,8 @@ The config is ``conf/calibrate.yaml`` (paths, simulator, vehicle and tracking gr
 
 from __future__ import annotations
 
+import sys
+
 import hydra
 from omegaconf import DictConfig, open_dict
 
@@ -39,7 +41,11 @@ def _with_job_context(cfg: DictConfig) -> DictConfig:
 
 @hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="calibrate")
 def main(cfg: DictConfig) -> float:
-    return run(_with_job_context(cfg))
+    try:
+        return run(_with_job_context(cfg))
+    except ValueError as exc:  # bad input (a refused value names itself): one line, no traceback
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        raise SystemExit(2) from None
 
 
 if __name__ == "__main__":

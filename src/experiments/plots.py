@@ -414,3 +414,26 @@ def placeholder_figure(title: str, message: str, command: str, figsize=(7.0, 2.6
     ax.set_axis_off()
     fig.maltese_placeholder = True
     return fig
+
+
+def calibration_table_figure(pair, rpm_breakpoints, load_breakpoints, title: str = ""):
+    """Heat maps of a calibration-table pair (2, n_rpm, n_load): spark offset [deg] and extra EGR [%], each cell
+    annotated, engine speed [rpm] down and ECU load [-] across (the JSON file's row/column order)."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.6), constrained_layout=True)
+    for ax, values, label, fmt, cmap in ((axes[0], np.asarray(pair[0]), "spark offset [deg, + = advance]", "{:.1f}",
+                                          "coolwarm"),
+                                         (axes[1], 100.0 * np.asarray(pair[1]), "extra EGR [%]", "{:.1f}", "viridis")):
+        im = ax.imshow(values, origin="lower", aspect="auto", cmap=cmap)
+        ax.set_xticks(range(len(load_breakpoints)), [f"{v:g}" for v in load_breakpoints])
+        ax.set_yticks(range(len(rpm_breakpoints)), [f"{v:g}" for v in rpm_breakpoints])
+        ax.set_xlabel("ECU load [-]")
+        ax.set_ylabel("engine speed [rpm]")
+        for (i, j), v in np.ndenumerate(values):
+            ax.text(j, i, fmt.format(v), ha="center", va="center", fontsize=7)
+        fig.colorbar(im, ax=ax, label=label)
+        ax.set_title(label)
+    if title:
+        fig.suptitle(title)
+    return fig

@@ -9,7 +9,8 @@ is the ECU's normalised load u (the inlet pressure on the map's axis, :mod:`pmod
 
 Bounds
     Spark offset in [-20, 20] deg (the range of ``DriveSettings.spark_offset_deg``); the commanded dilution
-    (swept internal EGR + ECU map + table) in [0, :data:`MAX_TOTAL_EGR_FRACTION`] = [0, 0.4] everywhere on the
+    (swept internal EGR + ECU map + table) in [0, :data:`MAX_TOTAL_EGR_FRACTION`] = [0, 0.4], and the external
+    part (ECU map + table) >= 0, everywhere on the
     speed x load plane (:meth:`CalibrationTables.check_total_egr`; the ECU map does not depend on engine speed,
     and the table is linear in speed within a cell, so the check runs at the speed breakpoints over a fine
     load axis).
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CalibrationTables", "bilinear_clamped", "load_calibration_tables", "DEFAULT_RPM_BREAKPOINTS",
+__all__ = ["CalibrationTables", "bilinear_clamped", "bilinear_weights", "load_calibration_tables", "DEFAULT_RPM_BREAKPOINTS",
            "DEFAULT_LOAD_BREAKPOINTS", "FILE_FORMAT", "MAX_TOTAL_EGR_FRACTION", "SPARK_OFFSET_LIMITS_DEG"]
 
 FILE_FORMAT = "pmodes-calibration-tables"
@@ -64,6 +65,28 @@ def bilinear_clamped(x_breakpoints, y_breakpoints, table, x, y):
     low = t[i, j] + f * (t[i, j + 1] - t[i, j])
     high = t[i + 1, j] + f * (t[i + 1, j + 1] - t[i + 1, j])
     return low + w * (high - low)
+
+
+def bilinear_weights(x_breakpoints, y_breakpoints, x, y):
+    """The weights of :func:`bilinear_clamped` as a matrix: ``W @ table.ravel()`` (row-major, shape (len(x),
+    len(x_breakpoints) * len(y_breakpoints))) is the interpolated table at the points (x, y), clamped alike.
+
+    The lookup is linear in the table's values, so a calibration optimiser can write a cycle's per-second
+    table values as one matrix product (and its gradient as the transpose).
+    """
+    xb = np.asarray(x_breakpoints, dtype=float)
+    yb = np.asarray(y_breakpoints, dtype=float)
+    xq = np.clip(np.asarray(x, dtype=float).ravel(), xb[0], xb[-1])
+    yq = np.clip(np.asarray(y, dtype=float).ravel(), yb[0], yb[-1])
+    i = np.clip(np.searchsorted(xb, xq, side="right") - 1, 0, xb.size - 2)
+    j = np.clip(np.searchsorted(yb, yq, side="right") - 1, 0, yb.size - 2)
+    w = (xq - xb[i]) / (xb[i + 1] - xb[i])
+    f = (yq - yb[j]) / (yb[j + 1] - yb[j])
+    weights = np.zeros((xq.size, xb.size * yb.size))
+    rows = np.arange(xq.size)
+    for di, dj, share in ((0, 0, (1 - w) * (1 - f)), (0, 1, (1 - w) * f), (1, 0, w * (1 - f)), (1, 1, w * f)):
+        np.add.at(weights, (rows, (i + di) * yb.size + j + dj), share)
+    return weights
 
 
 def _refuse(field, value, allowed):
@@ -160,7 +183,8 @@ class CalibrationTables:
 
     def check_total_egr(self, internal_egr_fraction, ecu_egr_map, field="CalibrationTables.egr_fraction"):
         """Refuse tables whose commanded dilution, swept internal EGR + ``ecu_egr_map(load)`` + table, leaves
-        [0, :data:`MAX_TOTAL_EGR_FRACTION`] anywhere (module docstring), naming the speed, load and the sum."""
+        [0, :data:`MAX_TOTAL_EGR_FRACTION`], or whose external EGR (map + table) is negative, anywhere (module
+        docstring), naming the speed, load and the sum."""
         loads = np.union1d(_CHECK_LOADS, self.load_breakpoints)
         ecu = np.asarray(ecu_egr_map(loads), dtype=float)
         for rpm in self.rpm_breakpoints:
@@ -173,6 +197,13 @@ class CalibrationTables:
                     f"{field} at rpm = {rpm:g}, load = {loads[k]:.3g}: total EGR {total[k]:.4g} (internal "
                     f"{internal_egr_fraction:g} + ECU map {ecu[k]:.4g} + table {table[k]:.4g}) is not allowed: "
                     f"expected a total in [0, {MAX_TOTAL_EGR_FRACTION:g}]")
+            negative = ecu + table < 0.0  # the engine core refuses a negative external (ECU + table) EGR
+            if negative.any():
+                k = int(np.flatnonzero(negative)[0])
+                raise ValueError(
+                    f"{field} at rpm = {rpm:g}, load = {loads[k]:.3g}: external EGR {ecu[k] + table[k]:.4g} (ECU map "
+                    f"{ecu[k]:.4g} + table {table[k]:.4g}) is not allowed: expected the table to take off at most "
+                    "the ECU map's EGR (external EGR >= 0)")
 
     def to_dict(self) -> dict:
         """The tables in the JSON file format (module docstring), without a description."""
