@@ -42,24 +42,33 @@ def fitted_dnn():
     x = np.column_stack([rng.uniform(700, 3000, 600), rng.uniform(0, 150, 600), rng.uniform(390, 420, 600),
                          rng.uniform(-10, 6, 600), rng.uniform(0, 0.15, 600)])
     y = np.column_stack([0.2 + x[:, 1] / 100, np.exp(0.1 * x[:, 3] - 8 * x[:, 4]) * 0.002, 0.01 + 0 * x[:, 0],
-                         700 + x[:, 1]])
+                         700 + x[:, 1], 30e3 + 400 * x[:, 1] - 500 * x[:, 3] + 1e5 * x[:, 4]])  # last: p_in [Pa]
     return DNNRegressor(hidden_layers=2, units=16, epochs=2, batch_size=32, activation="silu", backend="autograd",
                         target_transform="log", random_state=0, num_threads=1).fit(x, y), x
 
 
-def test_cycle_totals_are_the_summed_predictions_and_their_gradient_the_finite_differences(fitted_dnn):
+@pytest.mark.parametrize("load_iterations", [0, 2])
+def test_cycle_totals_are_the_summed_predictions_and_their_gradient_the_finite_differences(fitted_dnn,
+                                                                                            load_iterations):
     from surrogate.calibration import CycleTotals
 
     model, x = fitted_dnn
     seconds = x[:50]
-    weights = bilinear_weights(DEFAULT_RPM_BREAKPOINTS, DEFAULT_LOAD_BREAKPOINTS, seconds[:, 0],
-                               np.linspace(0.05, 0.9, 50))
-    totals = CycleTotals(model, seconds, weights, (3, 4), (0, 1, 2))
+    load = np.linspace(0.05, 0.9, 50)
+    p_min, p_span = np.full(50, 25e3), np.full(50, 75e3)
+    totals = CycleTotals(model, seconds, seconds[:, 0], load, DEFAULT_RPM_BREAKPOINTS, DEFAULT_LOAD_BREAKPOINTS,
+                         (3, 4), (0, 1, 2), inlet_pressure_column=4, load_range_pa=(p_min, p_span),
+                         load_iterations=load_iterations)
     cells = np.concatenate([np.full(64, -2.0), np.full(64, 0.05)]) + np.random.default_rng(1).normal(0, 0.01, 128)
     value, jac = totals.value_and_jacobian(cells)
-    features = seconds.copy()
-    features[:, 3], features[:, 4] = weights @ cells[:64], weights @ cells[64:]
-    assert np.allclose(value, model.predict(features)[:, :3].sum(axis=0), rtol=1e-5)
+    # the same by hand: numpy lookup, the load following the predicted inlet pressure
+    for _ in range(load_iterations + 1):
+        weights = bilinear_weights(DEFAULT_RPM_BREAKPOINTS, DEFAULT_LOAD_BREAKPOINTS, seconds[:, 0], load)
+        features = seconds.copy()
+        features[:, 3], features[:, 4] = weights @ cells[:64], weights @ cells[64:]
+        predicted = model.predict(features)
+        load = np.clip((predicted[:, 4] - p_min) / p_span, 0.0, 1.0)
+    assert np.allclose(value, predicted[:, :3].sum(axis=0), rtol=1e-5)
     assert jac.shape == (3, 128)
     for k in (5, 70, 100):  # a spark cell and two EGR cells the seconds read
         h = 1e-6 * max(1.0, abs(cells[k]))
@@ -105,7 +114,7 @@ def test_the_optimum_keeps_the_limit_the_bounds_and_the_steps_and_beats_the_star
     limit = 0.5 * no0
     best = optimise_tables(totals, limit, BOUNDS, SHAPE, start)
     assert best.feasible and best.totals_g[1] <= limit * (1 + 1e-6)
-    assert best.totals_g[0] < fuel0  # the start is feasible (NO far below... or not): the optimum is no worse
+    assert best.totals_g[0] < fuel0  # the start (-5 deg, no EGR) is far from the fuel optimum
     spark, egr = best.pair
     assert spark.min() >= -10.0 - 1e-9 and spark.max() <= 6.0 + 1e-9 and egr.min() >= -1e-9 and egr.max() <= 0.15 + 1e-9
     for table, step in ((spark, 1.0), (egr, 0.02)):

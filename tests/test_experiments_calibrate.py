@@ -1,5 +1,6 @@
-"""``python -m experiments.calibrate``: the config composes with the shared groups, run(cfg) logs the base run
-and the uniform-retard baseline to MLflow, the entry point runs from another directory; bad input is refused."""
+"""``python -m experiments.calibrate``: the config composes with the shared groups, run(cfg) logs the base run,
+the uniform-retard baseline, the surrogate and the optimised tables to MLflow and prints the summary JSON last,
+the campaign is cached, the entry point runs from another directory; bad input is refused in one line."""
 
 from __future__ import annotations
 
@@ -10,15 +11,17 @@ import sys
 from pathlib import Path
 
 import mlflow
+import numpy as np
 import pytest
 
-from experiments.calibration import run
+from experiments.calibration import SUMMARY_KEYS, run
 from experiments.compose import compose_config
 from pmodes.drive import load_calibration_tables
 
 ROOT = Path(__file__).resolve().parents[1]
-#: 120 s of UDDS: a smoke run (9 closed-loop drive runs of 120 s).
-TINY = ["simulator.duration_s=120", "baseline.tolerance_deg=1.0"]
+#: 60 s of UDDS, a 4-case campaign and 2 epochs: a smoke run (the numbers mean nothing, the plumbing does).
+TINY = ["simulator.duration_s=60", "baseline.tolerance_deg=1.0", "calibrate.campaign.n_cases=4",
+        "calibrate.surrogate.model.epochs=2"]
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +29,7 @@ def store(tmp_path_factory):
     base = tmp_path_factory.mktemp("calibrate")
     return {"base": base, "uri": f"sqlite:///{base}/mlruns/mlflow.db",
             "overrides": TINY + [f"tracking.uri=sqlite:///{base}/mlruns/mlflow.db",
-                                 f"paths.output_dir={base / 'outputs'}"]}
+                                 f"paths.output_dir={base / 'outputs'}", f"paths.data_dir={base / 'data'}"]}
 
 
 def test_the_calibrate_config_shares_the_groups_of_the_runner():
@@ -39,26 +42,73 @@ def test_the_calibrate_config_shares_the_groups_of_the_runner():
     assert cfg.tracking.uri == runner.tracking.uri and cfg.tracking.experiment_name == "calibrate"
 
 
-def test_run_logs_the_base_run_and_the_uniform_retard_baseline(store, tmp_path):
+def test_run_logs_the_baseline_the_surrogate_and_the_optimised_tables(store, tmp_path, capsys):
+    from pmodes import drive
+    from pmodes.vehicle import DriveCycle, load_cycle
+
     fuel_g = run(compose_config(store["overrides"] + ["nox_limit_fraction=0.8"], config_name="calibrate"))
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert tuple(summary) == SUMMARY_KEYS
     client = mlflow.MlflowClient(tracking_uri=store["uri"])
     experiment = client.get_experiment_by_name("calibrate")
     (r,) = client.search_runs([experiment.experiment_id])
     m = r.data.metrics
-    assert r.info.status == "FINISHED" and fuel_g == pytest.approx(m["uniform_retard/fuel_g"])
-    assert m["limit/no_g"] == pytest.approx(0.8 * m["base/no_g"])
+    assert r.info.status == "FINISHED" and fuel_g == pytest.approx(m["calibrated/fuel_g_simulated"])
+    assert summary["cal_fuel_g_simulated"] == fuel_g and summary["base_no_g"] == pytest.approx(m["base/no_g"])
+    assert m["limit/no_g"] == pytest.approx(0.8 * m["base/no_g"]) == pytest.approx(summary["no_limit_g"])
     assert m["uniform_retard/no_g"] <= m["limit/no_g"] and m["uniform_retard/retard_deg"] > 0.0
     assert r.data.params["nox_limit_fraction"] == "0.8" and r.data.params["drive.torque_control"] == "closed"
+    assert m["time/campaign_reused"] == 0.0 and summary["surrogate_evaluations"] >= 1
+    # fuel-cut-off seconds add nothing, so a case's rows sum to pMODES' own cycle totals
+    assert m["surrogate/test/row_sum_vs_total_max_pct"] < 1e-6
     path = client.download_artifacts(r.info.run_id, "calibration/uniform_retard.json", str(tmp_path))
     tables = load_calibration_tables(path)
     assert tables.shape == (8, 8)
     assert {v for row in tables.spark_offset_deg for v in row} == {-m["uniform_retard/retard_deg"]}
     assert json.loads(Path(path).read_text())["description"].startswith("uniform spark retard")
+    # the optimised tables: within the bounds and steps, and pMODES on the file gives the logged totals
+    optimised = load_calibration_tables(client.download_artifacts(r.info.run_id, "calibration/optimised.json",
+                                                                  str(tmp_path)))
+    spark, egr = np.array(optimised.spark_offset_deg), np.array(optimised.egr_fraction)
+    assert -10.0 - 1e-9 <= spark.min() and spark.max() <= 6.0 + 1e-9 and -1e-12 <= egr.min() <= egr.max() <= 0.15
+    for table, step in ((spark, 3.0), (egr, 0.03)):
+        assert max(np.abs(np.diff(table, axis=0)).max(), np.abs(np.diff(table, axis=1)).max()) <= step * 1.001
+    full = load_cycle("udds")
+    cycle = DriveCycle(name="udds[:60s]", time_s=full.time_s[:61], speed_mps=full.speed_mps[:61], source=full.source)
+    again = drive.simulate(cycle, None, drive.DriveSettings(torque_control="closed", calibration=optimised))
+    assert again.totals["no_g"] == pytest.approx(m["calibrated/no_g_simulated"], rel=1e-12)
+    assert "figures/optimised_tables.png" in {a.path for a in client.list_artifacts(r.info.run_id, "figures")}
+
+
+def test_a_second_run_reuses_the_cached_campaign_and_surrogate(store):
+    run(compose_config(store["overrides"] + ["tracking.experiment_name=calibrate_again"], config_name="calibrate"))
+    client = mlflow.MlflowClient(tracking_uri=store["uri"])
+    (r,) = client.search_runs([client.get_experiment_by_name("calibrate_again").experiment_id])
+    assert r.data.metrics["time/campaign_reused"] == 1.0 and r.data.metrics["time/surrogate_reused"] == 1.0
+
+
+def test_a_limit_no_table_can_meet_is_reported_with_the_lowest_no_reachable(store, capsys):
+    run(compose_config(store["overrides"] + ["nox_limit_g_per_km=1e-6", "tracking.experiment_name=calibrate_low"],
+                       config_name="calibrate"))
+    out = capsys.readouterr().out
+    assert "cannot be met within calibrate.bounds: the lowest cycle NO the surrogate reaches is" in out
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["uniform_retard_fuel_g_simulated"] is None  # no uniform retard meets it either
+    client = mlflow.MlflowClient(tracking_uri=store["uri"])
+    (r,) = client.search_runs([client.get_experiment_by_name("calibrate_low").experiment_id])
+    m = r.data.metrics
+    assert m["calibrated/limit_reachable"] == 0.0 and m["calibrated/lowest_no_g_predicted"] > summary["no_limit_g"]
+    # the lowest-NO tables emit less NO than the base calibration (retard and EGR both lower NO)
+    assert summary["cal_no_g_simulated"] < summary["base_no_g"]
 
 
 @pytest.mark.parametrize("override, message", [
     ("nox_limit_fraction=1.5", "nox_limit_fraction = 1.5 is not allowed"),
     ("simulator=diesel", "simulator.engine = 'diesel' is not allowed"),
+    ("cycle=nope", "cycle = 'nope' is not allowed: unknown drive cycle"),
+    ("vehicle.vehicle_id=nope", "vehicle.vehicle_id = 'nope' is not allowed"),
+    ("nox_limit_g_per_km=-1", "nox_limit_g_per_km = -1 is not allowed"),
+    ("calibrate.bounds.spark_step_deg=0", "calibrate.bounds.spark_offset_deg .* is not allowed"),
 ])
 def test_bad_input_is_refused_before_any_run(store, override, message):
     with pytest.raises(ValueError, match=message):
@@ -72,5 +122,14 @@ def test_entry_point_runs_from_another_working_directory(store, tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "uniform retard" in out.stdout and "MLflow run" in out.stdout
+    assert tuple(json.loads(out.stdout.strip().splitlines()[-1])) == SUMMARY_KEYS
     assert list(tmp_path.iterdir()) == []  # nothing written to the working directory
     assert list((store["base"] / "outputs" / "calibrate").iterdir())
+
+
+def test_the_entry_point_refuses_bad_input_in_one_line_without_a_traceback(store, tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-m", "experiments.calibrate", *store["overrides"], "cycle=nope"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.strip().splitlines()[-1].startswith("error: cycle = 'nope' is not allowed")

@@ -154,8 +154,8 @@ def _surrogate(cfg, cycle, vehicle, settings, log):
     times = {"campaign_s": campaign_s if not reused else 0.0, "campaign_cold_s": campaign.wall_s,
              "campaign_reused": float(reused), "fit_s": fit_s, "surrogate_reused": float(model_reused),
              "surrogate_ready_s": campaign_s + time.perf_counter() - start}
-    log(f"calibration surrogate: test cases' cycle totals within {metrics['test/total_error_pct/fuel/lookup=base']:.2f} "
-        f"% (fuel), {metrics['test/total_error_pct/no/lookup=base']:.2f} % (NO) on average "
+    log(f"calibration surrogate: test cases' cycle totals within {metrics['test/total_error_pct/fuel/lookup_predicted']:.2f} "
+        f"% (fuel), {metrics['test/total_error_pct/no/lookup_predicted']:.2f} % (NO) on average "
         f"({'reused' if model_reused else f'fitted in {fit_s:.0f} s'})")
     return campaign, model, metrics, times
 

@@ -8,7 +8,9 @@ second's operating point and of the table values the ECU reads there:
     inputs  :data:`FEATURES`: engine speed [rpm], brake-torque demand [N m], cylinder-wall temperature [K]
             (the carried thermal state; it moves by < 2 K between calibrations), the local spark offset [deg] and
             the local extra EGR [-] (the tables bilinearly interpolated at that second's speed and ECU load)
-    targets :data:`TARGETS`: fuel flow [g/s], NO [g/s], CO [g/s], exhaust temperature [K]
+    targets :data:`TARGETS`: fuel flow [g/s], NO [g/s], CO [g/s], exhaust temperature [K] and the inlet
+            pressure [Pa] the torque-based ECU set (it fixes the ECU load where the tables are read; on the ECU's
+            load axis, load = (p - p_min) / (p_max(N) - p_min), :func:`base_series`)
 
 Rows are the fuelled seconds (in cut-off seconds fuel and emissions are zero whatever the tables).
 
@@ -35,15 +37,15 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["FEATURES", "TARGETS", "EXTENSIVE_TARGETS", "Campaign", "design_tables", "case_rows",
-           "lookup_features", "build_campaign", "describe_campaign", "load_or_build_campaign", "campaign_key"]
+           "lookup_features", "wall_response_k", "build_campaign", "describe_campaign", "load_or_build_campaign", "campaign_key"]
 
 FEATURES = ("rpm", "torque_demand_nm", "wall_temperature_k", "spark_offset_deg", "egr_table_fraction")
-TARGETS = ("fuel_flow_g_per_s", "no_g_per_s", "co_g_per_s", "exhaust_temperature_k")
+TARGETS = ("fuel_flow_g_per_s", "no_g_per_s", "co_g_per_s", "exhaust_temperature_k", "inlet_pressure_pa")
 #: Targets whose cycle total is the sum of the per-second values (1-s seconds): [g].
 EXTENSIVE_TARGETS = ("fuel_flow_g_per_s", "no_g_per_s", "co_g_per_s")
 COARSE_RPM_NODES = (700.0, 1600.0, 3200.0)
 COARSE_LOAD_NODES = (0.0, 0.3, 0.75)
-CAMPAIGN_FORMAT_VERSION = 1
+CAMPAIGN_FORMAT_VERSION = 3
 
 
 @dataclass(frozen=True)
@@ -119,11 +121,36 @@ def _totals_g(totals: dict) -> np.ndarray:
 
 
 def base_series(result) -> dict:
-    """What the optimiser keeps of a run: the fuelled seconds' operating point and ECU load."""
+    """What the optimiser keeps of a run: the fuelled seconds' operating point, ECU load, and the ECU's load
+    axis there (``p_min_pa``, ``p_span_pa``: load = (p - p_min) / p_span at nominal ambient pressure, as the
+    torque-based ECU reads it, :func:`pmodes.drive.simulation.torque_controlled_run`)."""
     s = result.series
     fuelled = ~np.asarray(s["fuel_cutoff"], dtype=bool)
-    return {name: np.asarray(s[name], dtype=float)[fuelled]
-            for name in ("rpm", "torque_demand_nm", "wall_temperature_k", "load_fraction")}
+    out = {name: np.asarray(s[name], dtype=float)[fuelled]
+           for name in ("time_s", "rpm", "torque_demand_nm", "wall_temperature_k", "load_fraction")}
+    p_min = result.maps.inlet_pressure_for_load(out["rpm"], np.zeros(out["rpm"].size))
+    out["p_min_pa"] = p_min
+    out["p_span_pa"] = np.maximum(result.maps.inlet_pressure_for_load(out["rpm"], np.ones(out["rpm"].size)) - p_min,
+                                  1e-9)
+    return out
+
+
+def wall_response_k(time_s) -> np.ndarray:
+    """d T_wall(t_i) / d u(t_k) [K] between the given seconds (row i, column k): pMODES' cylinder wall lags
+    (:func:`pmodes.drive.simulation.lag`, tau :data:`pmodes.drive.simulation.WALL_TAU_S`) towards a target
+    linear in the ECU load (:func:`pmodes.drive.warmup.warm_wall_rise_k`), so a load change at second k moves
+    the wall at every later second by slope x a (1 - a)^(i - 1 - k), a = 1 - exp(-1 s / tau)."""
+    import math
+
+    from pmodes.drive import simulation
+    from pmodes.drive.warmup import warm_wall_rise_k
+
+    slope_k = float(warm_wall_rise_k(1.0, 0.0, 1.0) - warm_wall_rise_k(0.0, 0.0, 1.0))
+    a = 1.0 - math.exp(-1.0 / simulation.WALL_TAU_S)
+    t = np.asarray(time_s, dtype=float)
+    steps = t[:, None] - t[None, :] - 1.0  # i - 1 - k on the 1-s grid
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.where(steps >= 0.0, slope_k * a * (1.0 - a) ** np.maximum(steps, 0.0), 0.0)
 
 
 def build_campaign(cycle, vehicle, settings, design, *, progress=True) -> Campaign:

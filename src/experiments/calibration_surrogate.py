@@ -7,11 +7,12 @@ Split
 Accuracy (:func:`surrogate_accuracy`)
     Per second on the test cases' rows: MAPE [%] and Pearson r per target (``test/mape/<target>``,
     ``test/r/<target>``). Cycle totals, what the optimiser uses: per test case, the surrogate's cycle fuel, NO and
-    CO [g] against pMODES' (``test/total_error_pct/{fuel,no,co}`` mean absolute, ``.../max``), once with the
-    tables read at the base run's load (``lookup=base``: what the optimiser does; it includes the load shift a
-    table causes) and once at each run's own load (``lookup=actual``: the model alone). The gap between the two,
-    and between the per-row sums and pMODES' totals, measures how far the response is from a function of the
-    current second (the wall and residual lags).
+    CO [g] against pMODES' (``test/total_error_pct/{fuel,no,co}`` mean absolute, ``.../max``), with the tables
+    read at the load the surrogate predicts (``lookup_predicted``: what the optimiser does, the load following the
+    predicted inlet pressure from the base run's), at the base run's load (``lookup_base``: ignoring the load
+    shift a table causes) and at each run's own load (``lookup_actual``: the per-second model alone, summed;
+    what is left there is the part of the response that is not a function of the current second: the wall and
+    residual lags).
 Cache
     The fitted model is pickled under ``<data_dir>/calibration/<campaign key>-<model key>.pkl`` (the model key:
     the surrogate config and seed), with its accuracy and fit time.
@@ -63,17 +64,25 @@ def fit_surrogate(campaign, model, split):
     return model.fit(np.vstack([x_train, x_val]), np.vstack([y_train, y_val]))
 
 
-def cycle_totals_model(model, seconds: dict, rpm_breakpoints, load_breakpoints, bias=None):
+def cycle_totals_model(model, seconds: dict, rpm_breakpoints, load_breakpoints, bias=None, load_iterations=2):
     """The surrogate's differentiable cycle totals [fuel, NO, CO g] of the fuelled ``seconds`` (rpm,
-    torque_demand_nm, wall_temperature_k, load_fraction: where the ECU reads the tables)."""
+    torque_demand_nm, wall_temperature_k, load_fraction where the tables are read first, p_min_pa and
+    p_span_pa of the load axis, time_s: :func:`experiments.calibration_campaign.base_series`); the load follows
+    the predicted inlet pressure ``load_iterations`` times and the wall temperature follows the load
+    (:func:`experiments.calibration_campaign.wall_response_k`); 0: the tables are read at ``load_fraction``
+    and the wall stays the base run's."""
     from surrogate.calibration import CycleTotals
 
-    from pmodes.drive.calibration_tables import bilinear_weights
+    from experiments.calibration_campaign import wall_response_k
 
+    n = len(seconds["rpm"])
     fixed = np.column_stack([seconds["rpm"], seconds["torque_demand_nm"], seconds["wall_temperature_k"],
-                             np.zeros(len(seconds["rpm"])), np.zeros(len(seconds["rpm"]))])
-    weights = bilinear_weights(rpm_breakpoints, load_breakpoints, seconds["rpm"], seconds["load_fraction"])
-    return CycleTotals(model, fixed, weights, TABLE_COLUMNS, TOTAL_COLUMNS, bias=bias)
+                             np.zeros(n), np.zeros(n)])
+    return CycleTotals(model, fixed, seconds["rpm"], seconds["load_fraction"], rpm_breakpoints, load_breakpoints,
+                       TABLE_COLUMNS, TOTAL_COLUMNS, bias=bias, inlet_pressure_column=TARGETS.index("inlet_pressure_pa"),
+                       load_range_pa=(seconds["p_min_pa"], seconds["p_span_pa"]), load_iterations=load_iterations,
+                       wall_column=FEATURES.index("wall_temperature_k") if load_iterations else None,
+                       wall_response_k=wall_response_k(seconds["time_s"]) if load_iterations else None)
 
 
 def _mape_r(y_true, y_pred):
@@ -91,19 +100,23 @@ def surrogate_accuracy(model, campaign, split) -> dict:
         for k, target in enumerate(TARGETS):
             metrics[f"{name}/mape/{target}"] = float(mape[k])
             metrics[f"{name}/r/{target}"] = float(r[k])
-    totals = cycle_totals_model(model, campaign.base, campaign.rpm_breakpoints, campaign.load_breakpoints)
     test = split["test"]
-    base_lookup = np.array([totals.value(campaign.tables[c].reshape(-1)) for c in test])
+    looked_up = {}
+    for label, iterations in (("base", 0), ("predicted", 2)):
+        totals = cycle_totals_model(model, campaign.base, campaign.rpm_breakpoints, campaign.load_breakpoints,
+                                    load_iterations=iterations)
+        looked_up[label] = np.array([totals.value(campaign.tables[c].reshape(-1)) for c in test])
     own_lookup = np.array([np.asarray(model.predict(_rows(campaign, [c])[0]))[:, list(TOTAL_COLUMNS)].sum(axis=0)
                            for c in test])
     row_sums = np.array([_rows(campaign, [c])[1][:, list(TOTAL_COLUMNS)].sum(axis=0) for c in test])
     simulated = campaign.totals_g[test]
-    for label, predicted in (("base", base_lookup), ("actual", own_lookup)):
+    for label, predicted in (("base", looked_up["base"]), ("predicted", looked_up["predicted"]),
+                             ("actual", own_lookup)):
         error = 100.0 * (predicted / simulated - 1.0)
         for k, total in enumerate(("fuel", "no", "co")):
-            metrics[f"test/total_error_pct/{total}/lookup={label}"] = float(np.mean(np.abs(error[:, k])))
-            metrics[f"test/total_error_pct/{total}/lookup={label}/max"] = float(np.max(np.abs(error[:, k])))
-            metrics[f"test/total_bias_pct/{total}/lookup={label}"] = float(np.mean(error[:, k]))
+            metrics[f"test/total_error_pct/{total}/lookup_{label}"] = float(np.mean(np.abs(error[:, k])))
+            metrics[f"test/total_error_pct/{total}/lookup_{label}/max"] = float(np.max(np.abs(error[:, k])))
+            metrics[f"test/total_bias_pct/{total}/lookup_{label}"] = float(np.mean(error[:, k]))
     # the rows of a case sum to its simulated totals (fuel cut-off seconds add nothing): a check of the data
     metrics["test/row_sum_vs_total_max_pct"] = float(np.max(np.abs(100.0 * (row_sums / simulated - 1.0))))
     return metrics
