@@ -17,7 +17,8 @@ surrogate:
     batch_size: 256
     learning_rate: 0.003
     lr_schedule: cosine
-    target_transform: log          # relative errors on NO and CO, which span decades
+    target_transform: none         # absolute errors: the cycle totals are made by the high-flow seconds (log: held-out
+                                   # NO totals 0.55 %, and the optimiser found its errors at high load; none: 0.33 %)
     early_stopping_patience: 8
     num_threads: 1                 # the 2 shared cores
     backend: autograd
