@@ -92,7 +92,8 @@ class QuadraticCycle:
         fuel = 100.0 + np.sum((s - 2.0) ** 2) * 0.01 + np.sum((e - 0.1) ** 2) * 10.0
         no = np.sum(0.02 * np.exp(0.15 * s - 10.0 * e))
         grad_fuel = np.concatenate([0.02 * (s - 2.0), 20.0 * (e - 0.1)])
-        grad_no = np.concatenate([0.15 * 0.02 * np.exp(0.15 * s - 10.0 * e), -10.0 * 0.02 * np.exp(0.15 * s - 10.0 * e)])
+        rate = 0.02 * np.exp(0.15 * s - 10.0 * e)
+        grad_no = np.concatenate([0.15 * rate, -10.0 * rate])
         return np.array([fuel, no, 0.0]), np.vstack([grad_fuel, grad_no, np.zeros(128)])
 
     def value(self, cells):
@@ -118,7 +119,7 @@ def test_the_optimum_keeps_the_limit_the_bounds_and_the_steps_and_beats_the_star
     spark, egr = best.pair
     assert spark.min() >= -10.0 - 1e-9 and spark.max() <= 6.0 + 1e-9 and egr.min() >= -1e-9 and egr.max() <= 0.15 + 1e-9
     for table, step in ((spark, 1.0), (egr, 0.02)):
-        assert np.abs(np.diff(table, axis=0)).max() <= step + 1e-6 and np.abs(np.diff(table, axis=1)).max() <= step + 1e-6
+        assert max(np.abs(np.diff(table, axis=0)).max(), np.abs(np.diff(table, axis=1)).max()) <= step + 1e-6
     # the analytic optimum: uniform tables (the problem is the same in every cell), NO exactly at the limit
     assert np.ptp(spark) < 1e-3 and best.totals_g[1] == pytest.approx(limit, rel=1e-4)
 

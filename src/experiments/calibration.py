@@ -154,8 +154,9 @@ def _surrogate(cfg, cycle, vehicle, settings, log):
     times = {"campaign_s": campaign_s if not reused else 0.0, "campaign_cold_s": campaign.wall_s,
              "campaign_reused": float(reused), "fit_s": fit_s, "surrogate_reused": float(model_reused),
              "surrogate_ready_s": campaign_s + time.perf_counter() - start}
-    log(f"calibration surrogate: test cases' cycle totals within {metrics['test/total_error_pct/fuel/lookup_predicted']:.2f} "
-        f"% (fuel), {metrics['test/total_error_pct/no/lookup_predicted']:.2f} % (NO) on average "
+    fuel_pct, no_pct = (metrics[f"test/total_error_pct/{k}/lookup_predicted"] for k in ("fuel", "no"))
+    log(f"calibration surrogate: test cases' cycle totals within {fuel_pct:.2f} % (fuel), {no_pct:.2f} % (NO) "
+        "on average "
         f"({'reused' if model_reused else f'fitted in {fit_s:.0f} s'})")
     return campaign, model, metrics, times
 
@@ -280,7 +281,8 @@ def _job(cfg, limit_fraction, limit_per_km, log):
                "base/distance_km": distance_km, "limit/no_g": limit_g,
                **{f"uniform_retard/{k}": v for k, v in retard.items()},
                **{f"surrogate/{k}": v for k, v in accuracy.items()},
-               "calibrated/fuel_g_predicted": float(best.totals_g[0]), "calibrated/no_g_predicted": float(best.totals_g[1]),
+               "calibrated/fuel_g_predicted": float(best.totals_g[0]),
+               "calibrated/no_g_predicted": float(best.totals_g[1]),
                "calibrated/co_g_predicted": float(best.totals_g[2]), "calibrated/fuel_g_simulated": sim["fuel_g"],
                "calibrated/no_g_simulated": sim["no_g"], "calibrated/co_g_simulated": sim["co_g"],
                "calibrated/fuel_change_pct": 100.0 * (sim["fuel_g"] / base["fuel_g"] - 1.0),
@@ -373,8 +375,9 @@ def run(cfg) -> float:
                 "g); those tables are reported")
         log(f"{cycle.name}: base {metrics['base/fuel_g']:.2f} g fuel, {metrics['base/no_g']:.4f} g NO; NO limit "
             f"{limit_g:.4f} g: uniform retard {metrics['uniform_retard/retard_deg']:g} deg, "
-            f"{metrics['uniform_retard/fuel_g']:.2f} g fuel; optimised tables {metrics['calibrated/fuel_g_simulated']:.2f}"
-            f" g fuel, {metrics['calibrated/no_g_simulated']:.4f} g NO re-simulated (predicted "
+            f"{metrics['uniform_retard/fuel_g']:.2f} g fuel; optimised tables "
+            f"{metrics['calibrated/fuel_g_simulated']:.2f} g fuel, {metrics['calibrated/no_g_simulated']:.4f} g NO "
+            "re-simulated (predicted "
             f"{metrics['calibrated/fuel_g_predicted']:.2f} g, {metrics['calibrated/no_g_predicted']:.4f} g), "
             f"{summary['surrogate_evaluations']} surrogate evaluations, {int(metrics['optimiser/pmodes_runs'])} "
             f"pMODES re-simulation(s) (MLflow run {active.info.run_id})")

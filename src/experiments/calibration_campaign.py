@@ -37,7 +37,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["FEATURES", "TARGETS", "EXTENSIVE_TARGETS", "Campaign", "design_tables", "case_rows",
-           "lookup_features", "wall_response_k", "build_campaign", "describe_campaign", "load_or_build_campaign", "campaign_key"]
+           "lookup_features", "wall_response_k", "build_campaign", "describe_campaign", "load_or_build_campaign",
+           "campaign_key"]
 
 FEATURES = ("rpm", "torque_demand_nm", "wall_temperature_k", "spark_offset_deg", "egr_table_fraction")
 TARGETS = ("fuel_flow_g_per_s", "no_g_per_s", "co_g_per_s", "exhaust_temperature_k", "inlet_pressure_pa")

@@ -79,7 +79,8 @@ def cycle_totals_model(model, seconds: dict, rpm_breakpoints, load_breakpoints, 
     fixed = np.column_stack([seconds["rpm"], seconds["torque_demand_nm"], seconds["wall_temperature_k"],
                              np.zeros(n), np.zeros(n)])
     return CycleTotals(model, fixed, seconds["rpm"], seconds["load_fraction"], rpm_breakpoints, load_breakpoints,
-                       TABLE_COLUMNS, TOTAL_COLUMNS, bias=bias, inlet_pressure_column=TARGETS.index("inlet_pressure_pa"),
+                       TABLE_COLUMNS, TOTAL_COLUMNS, bias=bias,
+                       inlet_pressure_column=TARGETS.index("inlet_pressure_pa"),
                        load_range_pa=(seconds["p_min_pa"], seconds["p_span_pa"]), load_iterations=load_iterations,
                        wall_column=FEATURES.index("wall_temperature_k") if load_iterations else None,
                        wall_response_k=wall_response_k(seconds["time_s"]) if load_iterations else None)

@@ -2,8 +2,8 @@
 
 A calibration table enters a cycle only through the values the ECU reads at each second's operating point, and
 that lookup is bilinear in the second's speed and load and linear in the cells (the lookup of
-``pmodes.drive.calibration_tables.bilinear_clamped``, rewritten in torch). A fitted DNN (``DNNRegressor`` or ``DNNEnsemble``,
-``target_transform`` "none" or "log") is rewritten as a float64 torch function of the inputs in original units
+``pmodes.drive.calibration_tables.bilinear_clamped``, rewritten in torch). A fitted DNN (``DNNRegressor`` or
+``DNNEnsemble``, ``target_transform`` "none" or "log") is rewritten as a float64 torch function of the inputs in original units
 (:func:`torch_predictor`: the input scaler, the network, the inverse output scaler, exp), so the cycle totals
 
     total_k(cells) = sum over seconds of y_k(x_t(cells)) [g per 1-s second for a flow in g/s]

@@ -30,7 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CalibrationTables", "bilinear_clamped", "bilinear_weights", "load_calibration_tables", "DEFAULT_RPM_BREAKPOINTS",
+__all__ = ["CalibrationTables", "bilinear_clamped", "bilinear_weights", "load_calibration_tables",
+           "DEFAULT_RPM_BREAKPOINTS",
            "DEFAULT_LOAD_BREAKPOINTS", "FILE_FORMAT", "MAX_TOTAL_EGR_FRACTION", "SPARK_OFFSET_LIMITS_DEG"]
 
 FILE_FORMAT = "pmodes-calibration-tables"
