@@ -16,6 +16,7 @@ import pytest
 
 from experiments.calibration import SUMMARY_KEYS, run
 from experiments.compose import compose_config
+from pmodes import drive
 from pmodes.drive import load_calibration_tables
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,7 +44,6 @@ def test_the_calibrate_config_shares_the_groups_of_the_runner():
 
 
 def test_run_logs_the_baseline_the_surrogate_and_the_optimised_tables(store, tmp_path, capsys):
-    from pmodes import drive
     from pmodes.vehicle import DriveCycle, load_cycle
 
     fuel_g = run(compose_config(store["overrides"] + ["nox_limit_fraction=0.8"], config_name="calibrate"))
@@ -125,6 +125,19 @@ def test_entry_point_runs_from_another_working_directory(store, tmp_path):
     assert tuple(json.loads(out.stdout.strip().splitlines()[-1])) == SUMMARY_KEYS
     assert list(tmp_path.iterdir()) == []  # nothing written to the working directory
     assert list((store["base"] / "outputs" / "calibrate").iterdir())
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(spark_offset_deg=[[0.0] * 8] * 7), r"expected shape \(8, 8\)"),
+    (dict(spark_offset_deg=[[float("nan")] + [0.0] * 7] + [[0.0] * 8] * 7), r"spark_offset_deg\[0\]\[0\] = nan"),
+    (dict(spark_offset_deg=[[-15.0] * 8] * 8), r"spark_offset_deg spans \[-15, -15\], outside calibrate.bounds"),
+])
+def test_bad_start_tables_are_refused_before_any_run(store, tmp_path, change, message):
+    tables = {**drive.CalibrationTables.uniform().to_dict(), **change}
+    path = tmp_path / "start.json"
+    path.write_text(json.dumps(tables))  # json writes NaN as the literal NaN, which json reads back
+    with pytest.raises(ValueError, match=r"calibrate.start_tables = .* is not allowed: .*" + message):
+        run(compose_config(store["overrides"] + [f"calibrate.start_tables={path}"], config_name="calibrate"))
 
 
 def test_the_entry_point_refuses_bad_input_in_one_line_without_a_traceback(store, tmp_path):

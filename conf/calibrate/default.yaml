@@ -27,6 +27,8 @@ bounds:                            # the optimiser's box and smoothness (within 
   egr_fraction: [0.0, 0.15]        # [-]
   spark_step_deg: 3.0              # largest difference between neighbouring cells [deg]
   egr_step: 0.03                   # largest difference between neighbouring cells [-]
+start_tables: null                 # a calibration-table JSON file to start the optimiser from (null: the uniform
+                                   # retard's tables); on the default 8 x 8 breakpoints, cells within calibrate.bounds
 optimiser:
   max_iterations: 200              # SLSQP iterations
   tolerance: 1.0e-7                # SLSQP ftol on the fuel / base fuel

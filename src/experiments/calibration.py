@@ -110,6 +110,36 @@ def _bounds(cfg):
                        spark_step_deg=float(b.spark_step_deg), egr_step=float(b.egr_step))
 
 
+def _start_tables(cfg):
+    """The optimiser's start from ``calibrate.start_tables`` (validated: format, shape, finite cells within the
+    bounds, the campaign's breakpoints), or None."""
+    import numpy as np
+    from pmodes.drive.calibration_tables import (
+        DEFAULT_LOAD_BREAKPOINTS,
+        DEFAULT_RPM_BREAKPOINTS,
+        load_calibration_tables,
+    )
+
+    path = cfg.calibrate.get("start_tables")
+    if path is None:
+        return None
+    try:
+        tables = load_calibration_tables(str(path))
+    except ValueError as exc:
+        raise ValueError(f"calibrate.start_tables = {str(path)!r} is not allowed: {exc}") from None
+    if tables.rpm_breakpoints != DEFAULT_RPM_BREAKPOINTS or tables.load_breakpoints != DEFAULT_LOAD_BREAKPOINTS:
+        raise ValueError(f"calibrate.start_tables = {str(path)!r} is not allowed: expected the default breakpoints "
+                         f"rpm {DEFAULT_RPM_BREAKPOINTS} x load {DEFAULT_LOAD_BREAKPOINTS} (the surrogate's tables)")
+    pair = np.array([tables.spark_offset_deg, tables.egr_fraction])
+    b = _bounds(cfg)
+    for k, (name, (lo, hi)) in enumerate((("spark_offset_deg", b.spark_offset_deg), ("egr_fraction", b.egr_fraction))):
+        if pair[k].min() < lo or pair[k].max() > hi:
+            raise ValueError(f"calibrate.start_tables = {str(path)!r} is not allowed: {name} spans "
+                             f"[{pair[k].min():g}, {pair[k].max():g}], outside calibrate.bounds.{name} = "
+                             f"[{lo:g}, {hi:g}]")
+    return pair
+
+
 def _seeds(seed):
     """Children of the root seed: (design, split, model)."""
     import numpy as np
@@ -273,8 +303,10 @@ def _job(cfg, limit_fraction, limit_per_km, log):
                                                 egr_fraction=float(cfg.calibrate.bounds.egr_fraction[0]))
     import numpy as np
 
-    baseline_pair = np.array([baseline_tables.spark_offset_deg, baseline_tables.egr_fraction])
-    cal = _calibrate(cfg, cycle, vehicle, settings, campaign, model, limit_g, baseline_pair, log)
+    start_pair = _start_tables(cfg)
+    if start_pair is None:
+        start_pair = np.array([baseline_tables.spark_offset_deg, baseline_tables.egr_fraction])
+    cal = _calibrate(cfg, cycle, vehicle, settings, campaign, model, limit_g, start_pair, log)
     best, sim = cal["best"], cal["simulated"]
     wall_s = time.perf_counter() - start
     metrics = {"base/fuel_g": base["fuel_g"], "base/no_g": base["no_g"], "base/co_g": base["co_g"],
@@ -330,6 +362,7 @@ def run(cfg) -> float:
     calibration_cycle(cfg.cycle, cfg.simulator.duration_s)  # unknown cycles and vehicles: refused before MLflow
     _vehicle(cfg)
     _bounds(cfg)
+    _start_tables(cfg)
     client = trk.probe(cfg.tracking)  # an unreachable store fails here, before any simulation
     experiment_id = trk.get_or_create_experiment(client, cfg.tracking)
     tags = {"maltese.study": str(cfg.tracking.experiment_name), "maltese.cycle": str(cfg.cycle),
