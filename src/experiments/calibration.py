@@ -256,6 +256,8 @@ def _calibrate(cfg, cycle, vehicle, settings, campaign, model, limit_g, baseline
 
 
 def _log_tables(tables, description, artifact, figure_path, title):
+    """A table pair as a calibration file and its heat maps (PNG) in the active MLflow run."""
+    import matplotlib.pyplot as plt
     import mlflow
     import numpy as np
 
@@ -265,8 +267,6 @@ def _log_tables(tables, description, artifact, figure_path, title):
     fig = calibration_table_figure(np.array([tables.spark_offset_deg, tables.egr_fraction]), tables.rpm_breakpoints,
                                    tables.load_breakpoints, title)
     mlflow.log_figure(fig, figure_path)
-    import matplotlib.pyplot as plt
-
     plt.close(fig)
 
 
@@ -326,7 +326,8 @@ def _job(cfg, limit_fraction, limit_per_km, log):
                "optimiser/surrogate_evaluations": float(cal["evaluations"]),
                "optimiser/iterations": float(cal["iterations"]), "optimiser/pmodes_runs": float(cal["pmodes_runs"]),
                "optimiser/bias_corrected": float(cal["bias_corrected"]),
-               "time/optimise_s": cal["optimise_s"], "time/pmodes_run_s": seconds_per_run,
+               "time/optimise_s": cal["optimise_s"], "time/resimulate_s": cal["simulate_s"],
+               "time/pmodes_run_s": seconds_per_run,
                **{f"time/{k}": v for k, v in times.items()},
                "time/wall_s": wall_s, "time/job_without_cold_start_s": wall_s - times["campaign_s"] - (
                    0.0 if times["surrogate_reused"] else times["fit_s"]),
