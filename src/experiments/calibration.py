@@ -29,9 +29,7 @@ Issue 17 (docs/design.md §4, "Calibrate with the surrogate"). The job:
 
 from __future__ import annotations
 
-import sys
 import time
-import traceback
 
 from experiments import tracking as trk
 
@@ -373,12 +371,11 @@ def run(cfg) -> float:
     mlflow.set_tracking_uri(trk.tracking_uri(cfg.tracking))
     active = mlflow.start_run(experiment_id=experiment_id, run_name=cfg.tracking.run_name or f"calibrate-{cfg.cycle}",
                               tags=tags)
-    status = "FAILED"
 
     def log(line):
         print(line, flush=True)
 
-    try:
+    with trk.finishing(active):
         resolved = OmegaConf.to_container(cfg, resolve=True)
         resolved.pop("hydra", None)
         params = trk.user_params(resolved, cfg.tracking.get("overrides") or ())
@@ -416,15 +413,4 @@ def run(cfg) -> float:
             f"{summary['surrogate_evaluations']} surrogate evaluations, {int(metrics['optimiser/pmodes_runs'])} "
             f"pMODES re-simulation(s) (MLflow run {active.info.run_id})")
         print(json.dumps(summary), flush=True)
-        status = "FINISHED"
         return summary["cal_fuel_g_simulated"]
-    except KeyboardInterrupt:
-        status = "KILLED"
-        raise
-    except BaseException as exc:
-        mlflow.set_tag("error", f"{type(exc).__name__}: {exc}"[:5000])
-        mlflow.log_text(traceback.format_exc(), "error.txt")
-        print(f"MLflow run {active.info.run_id} FAILED: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
-        raise
-    finally:
-        mlflow.end_run(status=status)

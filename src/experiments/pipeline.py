@@ -31,9 +31,7 @@ Metric names: ``<test set>/<metric>/<output>`` (``test_1a/mape/no_ppm``), ``<tes
 from __future__ import annotations
 
 import logging
-import sys
 import time
-import traceback
 import warnings
 
 import numpy as np
@@ -257,8 +255,7 @@ def run(cfg) -> float:
 
     mlflow.set_tracking_uri(trk.tracking_uri(cfg.tracking))
     active = mlflow.start_run(experiment_id=experiment_id, run_name=run_name, tags=tags)
-    status = "FAILED"
-    try:
+    with trk.finishing(active):
         resolved = OmegaConf.to_container(cfg, resolve=True)
         resolved.pop("hydra", None)
         mlflow.log_params(trk.user_params(resolved, cfg.tracking.get("overrides") or ()))
@@ -348,18 +345,7 @@ def run(cfg) -> float:
         if cfg.tracking.get("register_model") and not parent:
             version = trk.register_best(active.info.run_id, trk.tracking_uri(cfg.tracking), str(cfg.objective))
             print(f"registered {version.name} version {version.version}", flush=True)
-        status = "FINISHED"
         return float(metrics[cfg.objective])
-    except KeyboardInterrupt:
-        status = "KILLED"
-        raise
-    except BaseException as exc:
-        mlflow.set_tag("error", f"{type(exc).__name__}: {exc}"[:5000])
-        mlflow.log_text(traceback.format_exc(), "error.txt")
-        print(f"MLflow run {active.info.run_id} FAILED: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
-        raise
-    finally:
-        mlflow.end_run(status=status)
 
 
 def _trust(cfg, model, train, val, predictions, seeds, metrics):

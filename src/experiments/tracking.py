@@ -38,7 +38,7 @@ from hydra.experimental.callback import Callback
 
 __all__ = ["TrackingUnavailableError", "PARENT_ENV", "PARENT_FILE", "tracking_uri", "artifact_location",
            "probe", "get_or_create_experiment", "find_parent_run_id", "MLflowSweepCallback",
-           "flatten_params", "user_params", "git_tags", "best_child", "summarize_sweep", "register_best",
+           "flatten_params", "user_params", "git_tags", "best_child", "summarize_sweep", "register_best", "finishing",
            "REGISTERED_MODEL_NAME"]
 
 PARENT_ENV = "MALTESE_MLFLOW_PARENT_RUN_ID"
@@ -426,3 +426,29 @@ class MLflowSweepCallback(Callback):
             self._client.set_terminated(run_id, status=status)
         if os.environ.get(PARENT_ENV) == run_id:
             del os.environ[PARENT_ENV]
+
+
+@contextlib.contextmanager
+def finishing(active):
+    """End the MLflow run ``active`` on leaving the block: FINISHED on success (a ``return`` inside counts),
+    KILLED on Ctrl-C, FAILED otherwise, with the error as the ``error`` tag, ``error.txt`` and a line on stderr;
+    the exception is re-raised."""
+    import sys
+    import traceback
+
+    import mlflow
+
+    status = "FAILED"
+    try:
+        yield active
+        status = "FINISHED"
+    except KeyboardInterrupt:
+        status = "KILLED"
+        raise
+    except BaseException as exc:
+        mlflow.set_tag("error", f"{type(exc).__name__}: {exc}"[:5000])
+        mlflow.log_text(traceback.format_exc(), "error.txt")
+        print(f"MLflow run {active.info.run_id} FAILED: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+        raise
+    finally:
+        mlflow.end_run(status=status)
