@@ -20,7 +20,6 @@ validation:
 tracking:
   experiment_name: hparams_dnn
 model:
-  target_transform: log        # the first search (8 trials, validation cases): every trial on y had NO MAPE 150-650 %
   early_stopping_patience: 8   # every trial stops early on its own held-out rows (the last 10 %)
   validation_fraction: 0.1
   num_threads: 1
@@ -45,3 +44,6 @@ hydra:
       model.batch_size: choice(64, 128, 256)     # 32 costs 1.2 s per epoch at 38k rows x 128 units (2 cores)
       model.epochs: choice(30, 60, 100)          # the maximum; early stopping may end a trial sooner
       model.weight_decay: choice(0.0, 0.00001, 0.0001, 0.001)
+      # the 24-trial search behind experiment=accurate ran with ln y fixed (model.target_transform=log), as the
+      # first search had found every trial on y at NO 150-650 % on the validation cases
+      model.target_transform: choice(none, log)
