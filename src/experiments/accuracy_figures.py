@@ -55,7 +55,9 @@ def plot_training_size_by_design(curves: dict, test_set: str = "test_1a", anchor
     ``metric_by_train_points_by_design``; one panel per output; returns the figure."""
     import matplotlib.pyplot as plt
 
-    outputs = sorted({c for table in curves.values() for c in table.columns})
+    from experiments.plots import order_outputs, output_label
+
+    outputs = order_outputs({c for table in curves.values() for c in table.columns})
     fig, axes = plt.subplots(1, max(len(outputs), 1), figsize=(2.6 * max(len(outputs), 1), 3.0), squeeze=False)
     for ax, output in zip(axes[0], outputs):
         for design, table in curves.items():
@@ -64,8 +66,8 @@ def plot_training_size_by_design(curves: dict, test_set: str = "test_1a", anchor
         ax.axvline(anchor_points, color="grey", linestyle=":", linewidth=1)
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_title(output, fontsize=8)
-        ax.set_xlabel("training points")
+        ax.set_title(output_label(output, False), fontsize=8)
+        ax.set_xlabel("training points [-]")
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel(f"{test_set} MAPE [%]")
     axes[0][-1].legend(fontsize=7)

@@ -238,7 +238,15 @@ def training_size_by_design(uri=None, study="training_size"):
     """MAPE against training points, one curve per training design (paper and case-rich), test_1a."""
     from experiments import accuracy_figures
 
-    runs, source = training_size_runs(uri, study)
+    frame, source = study_or_all_runs(study, uri)
+    runs = frame.iloc[0:0]
+    if not frame.empty and "params.train.n_points" in frame:
+        model = "dnn" if (frame.model == "dnn").any() else frame.model.value_counts().index[0]
+        frame = frame[frame.model == model].copy()
+        # the latest run per (design, size): both designs have runs of every size
+        frame["_design_points"] = (frame.get("tags.maltese.design", pd.Series(index=frame.index, dtype=object))
+                                   .fillna("train-data-1") + "/" + frame["params.train.n_points"].astype(str))
+        runs = plots.select_runs(frame, "_design_points")
     curves = analysis.metric_by_train_points_by_design(runs, "test_1a", "mape") if not runs.empty else {}
     if not curves:
         return plots.placeholder_figure("Training-set size by design", "no finished runs in this MLflow store",
