@@ -33,3 +33,14 @@ def test_every_top_level_folder_is_in_the_layout():
     assert folders
     missing = [f for f in folders if f"{f}/" not in block]
     assert not missing, f"README layout misses {missing}"
+
+
+def test_no_merge_conflict_markers_are_committed_in_docs_or_code():
+    """A merge once committed README.md with its conflict markers; every text file of the tree is checked."""
+    import subprocess
+
+    out = subprocess.run(["git", "grep", "-n", "-E", "^(<<<<<<<|>>>>>>>) ", "--", ".", ":!*.ipynb"], cwd=ROOT,
+                         capture_output=True, text=True)
+    if out.returncode not in (0, 1):  # not a git checkout (an sdist): nothing to check
+        return
+    assert out.stdout == "", f"conflict markers:\n{out.stdout}"
