@@ -83,13 +83,18 @@ class _Ensemble:
         return mean, np.abs(mean) * (0.01 + 0.01 * np.abs(X[:, [2, 2]]))
 
 
-def test_trusted_surrogate_intervals_flag_and_column_checks():
-    rng = np.random.default_rng(3)
+def _calibration_set(seed, n_val):
+    """Training inputs, validation inputs, and validation outputs drawn from the stand-in's own spread."""
+    rng = np.random.default_rng(seed)
     X = rng.normal(size=(3000, 3)) * [1.0, 1e5, 1.0]
-    Xv = rng.normal(size=(600, 3)) * [1.0, 1e5, 1.0]
+    Xv = rng.normal(size=(n_val, 3)) * [1.0, 1e5, 1.0]
+    m, s = _Ensemble().predict(Xv, return_std=True)
+    return X, Xv, m + s * rng.standard_normal(m.shape)
+
+
+def test_trusted_surrogate_intervals_flag_and_column_checks():
+    X, Xv, yv = _calibration_set(3, 600)
     model = _Ensemble()
-    m, s = model.predict(Xv, return_std=True)
-    yv = m + s * rng.standard_normal(m.shape)
     trusted = TrustedSurrogate(model, NAMES, random_state=0).calibrate(X, Xv, yv, np.repeat(np.arange(60), 10))
     mean, lower, upper = trusted.predict_interval(Xv[:5])
     assert np.all(lower < mean) and np.all(mean < upper)
@@ -108,12 +113,8 @@ def test_trusted_surrogate_intervals_flag_and_column_checks():
 
 
 def test_flag_rate_sets_the_share_flagged_on_the_validation_points():
-    rng = np.random.default_rng(4)
-    X = rng.normal(size=(3000, 3)) * [1.0, 1e5, 1.0]
-    Xv = rng.normal(size=(1000, 3)) * [1.0, 1e5, 1.0]
+    X, Xv, yv = _calibration_set(4, 1000)
     model = _Ensemble()
-    m, s = model.predict(Xv, return_std=True)
-    yv = m + s * rng.standard_normal(m.shape)
     cases = np.repeat(np.arange(100), 10)
     for rate in (0.02, 0.1):
         trusted = TrustedSurrogate(model, NAMES, random_state=0, flag_rate=rate).calibrate(X, Xv, yv, cases)

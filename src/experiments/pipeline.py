@@ -414,24 +414,22 @@ def _transfer(cfg, model, train, ref, inputs, targets, seeds, tables, prediction
     else:
         variants = {"": {key: plain.get(key) for key in adaptation.VARIANT_KEYS}}
 
-    def fit_fn(estimator, X, y):
-        return time_fit(estimator, X, y)
-
     results = {}
     for name, variant in variants.items():
-        adapted, fit_s, method = adaptation.adapt(model, variant, fit_data, holdout, train, seeds["transfer"], fit_fn)
+        adapted, fit_s, method = adaptation.adapt(model, variant, fit_data, holdout, train, seeds["transfer"],
+                                                  time_fit)
         score = adaptation.holdout_mape(adapted, holdout) if holdout is not None else float("nan")
-        results[name] = (adapted, fit_s, method, score)
+        evaluated = evaluate(adapted, held_out)  # (table, timing)
+        results[name] = (adapted, fit_s, method, score, evaluated)
         if name:
             tag = f"{label}_adapted_{name}"
-            table, timing = evaluate(adapted, held_out)
-            tables[tag] = table
-            metrics.update(_flat(tag, table, timing))
+            tables[tag] = evaluated[0]
+            metrics.update(_flat(tag, *evaluated))
             metrics[f"transfer/{name}/holdout_mape_mean"] = score
             metrics[f"transfer/{name}/fit_time_s"] = fit_s
             print(f"adaptation variant {name}: held-out stretch mean MAPE {score:.3f} % ({fit_s:.1f} s)", flush=True)
     chosen = min(results, key=lambda n: results[n][3]) if len(results) > 1 else next(iter(results))
-    adapted, fit_s, method, score = results[chosen]
+    adapted, fit_s, method, score, (table, timing) = results[chosen]
     params = {"transfer.resolved_method": method, "transfer.adapt_points": len(fit_data.X),
               "transfer.held_out_cases": len(ids) - k}
     if holdout is not None:
@@ -442,7 +440,7 @@ def _transfer(cfg, model, train, ref, inputs, targets, seeds, tables, prediction
         mlflow.set_tag("maltese.transfer_variant", chosen)
     mlflow.log_params(params)
     name = f"{label}_adapted"
-    tables[name], timing = evaluate(adapted, held_out)
+    tables[name] = table  # the chosen variant's evaluation, not repeated
     predictions[name] = (held_out, timing.y_pred)
     metrics.update(_flat(name, tables[name], timing))
     metrics["transfer/fit_time_s"] = fit_s

@@ -242,9 +242,11 @@ class DNNRegressor(ScaledRegressor):
 
     def _scaled_eval(self):
         eval_set = self.__dict__.get("_eval_set")
-        if eval_set is None:
-            return None
-        Xv, yv, _ = check_X_y(eval_set[0], eval_set[1], n_features=self.n_features_in_, n_outputs=self.n_outputs_)
+        return None if eval_set is None else self._scaled_tensors(*eval_set)
+
+    def _scaled_tensors(self, X, y):
+        """Checked (X, y) in original units -> float32 tensors in the fitted scaling (watched or stopping rows)."""
+        Xv, yv, _ = check_X_y(X, y, n_features=self.n_features_in_, n_outputs=self.n_outputs_)
         xs = self.x_scaler_._forward(Xv)
         ys = self.y_scaler_._forward(self._target_forward(yv))
         return (torch.from_numpy(np.ascontiguousarray(xs, dtype=np.float32)),
@@ -267,7 +269,7 @@ class DNNRegressor(ScaledRegressor):
             Xs, ys = Xs[:-n_val], ys[:-n_val]
         module = self._train(net, Xs, ys, int(self.epochs), int(self.batch_size), float(self.learning_rate),
                              _torch_generator(shuffle_seq), validation=validation, early=True,
-                             val_data=self._scaled_eval())
+                             val_data=self._scaled_eval(), patience=self.early_stopping_patience)
         self.network_ = net
         self.loss_curve_, self.epoch_wall_s_ = list(module.epoch_loss), list(module.epoch_wall_s)
         self.val_loss_curve_ = list(module.val_loss)
@@ -295,8 +297,6 @@ class DNNRegressor(ScaledRegressor):
         bar = bool(self.verbose) or self.progress == "bar"
         # the manual backend's backpropagation is written for ReLU; other activations go through autograd
         backend = self.backend if str(self.activation) == "relu" and not anchor_strength else "autograd"
-        if patience is None and early:
-            patience = self.early_stopping_patience
         module = MLPModule(net, lr, batch_size, backend, weight_decay=float(self.weight_decay),
                            lr_schedule=str(self.lr_schedule) if early else "constant", epochs=epochs,
                            validation=validation, patience=patience,
@@ -373,16 +373,11 @@ class DNNRegressor(ScaledRegressor):
             seq = np.random.SeedSequence(self.seed_).spawn(3)[2]
         else:
             seq = _seed_sequence(random_state)
-        stop = None
         if early_stopping_patience is not None:
             self._positive_int("early_stopping_patience", early_stopping_patience)
             if validation is None:
                 raise ValueError("early_stopping_patience needs validation=(X_val, y_val) rows to stop on")
-        if validation is not None:
-            Xv, yv, _ = check_X_y(validation[0], validation[1], n_features=self.n_features_in_,
-                                  n_outputs=self.n_outputs_)
-            stop = tuple(torch.from_numpy(np.ascontiguousarray(a, dtype=np.float32))
-                         for a in (self.x_scaler_._forward(Xv), self.y_scaler_._forward(self._target_forward(yv))))
+        stop = None if validation is None else self._scaled_tensors(*validation)
         strength = float(anchor_strength)
         if not (strength >= 0 and np.isfinite(strength)):
             raise ValueError(f"anchor_strength must be a non-negative number; got {anchor_strength!r}")
@@ -391,8 +386,7 @@ class DNNRegressor(ScaledRegressor):
         module = self._train(self.network_, self.x_scaler_._forward(X),
                              self.y_scaler_._forward(self._target_forward(y2)),
                              epochs, batch_size, lr, _torch_generator(seq), what="DNN transfer",
-                             validation=stop, patience=early_stopping_patience if stop is not None else None,
-                             anchor_strength=strength)
+                             validation=stop, patience=early_stopping_patience, anchor_strength=strength)
         self.transfer_best_epoch_ = module.best_epoch
         self.transfer_stop_loss_curve_ = list(module.stop_loss)
         self.frozen_layers_ = tuple(n for n in names if n in freeze)
