@@ -65,3 +65,17 @@ def test_sklearn_contract_and_bad_parameters(data):
     assert clone(model).get_params() == params
     with pytest.raises(ValueError, match="n_members"):
         DNNEnsemble(n_members=0).fit(*data)
+
+
+def test_the_ensemble_takes_every_dnn_parameter_plus_its_own():
+    """DNNEnsemble repeats DNNRegressor's constructor (scikit-learn reads explicit signatures): keep them in step,
+    defaults included, so a parameter added to the DNN cannot be missing from the ensemble."""
+    import inspect
+
+    from surrogate.models.dnn import DNNRegressor
+    from surrogate.models.ensemble import DNNEnsemble
+
+    dnn = {k: p.default for k, p in inspect.signature(DNNRegressor.__init__).parameters.items() if k != "self"}
+    ens = {k: p.default for k, p in inspect.signature(DNNEnsemble.__init__).parameters.items() if k != "self"}
+    assert set(ens) - set(dnn) == {"n_members", "n_jobs"} and set(dnn) <= set(ens)
+    assert {k: ens[k] for k in dnn} == dnn
