@@ -1,5 +1,6 @@
 """Deep-ensemble inference speed (not a test): batched prediction per configuration, with and without the
-members' spread (issue 13 target: at most 1 us per configuration in a batch).
+members' spread (issue 13 target: at most 1 us per configuration in a batch), and, for comparison, the
+members' own ``predict`` one after another (``members_one_by_one``: the path before the stacked networks).
 
 The members are trained for one epoch on ``surrogate.synthetic.make_engine_like`` data (inference cost does
 not depend on the weights); the timing is the median of ``--repeats`` calls of ``predict`` on ``--n-test``
@@ -15,6 +16,8 @@ import argparse
 import json
 import statistics
 import time
+
+import numpy as np
 
 
 def main(argv=None):
@@ -42,12 +45,17 @@ def main(argv=None):
     result = {"members": args.members, "layers": args.layers, "units": args.units, "activation": args.activation,
               "threads": args.threads,
               "n_test": args.n_test}
-    for label, kw in (("mean", {}), ("mean_std", {"return_std": True})):
-        model.predict(Xt[:100], **kw)
+    def one_by_one(X):  # the members' own predict, one after another (the path before the stacked networks)
+        return np.stack([m.predict(X) for m in model.members_]).mean(axis=0)
+
+    calls = (("mean", lambda X: model.predict(X)), ("mean_std", lambda X: model.predict(X, return_std=True)),
+             ("members_one_by_one", one_by_one))
+    for label, call in calls:
+        call(Xt[:100])
         times = []
         for _ in range(args.repeats):
             t0 = time.perf_counter()
-            model.predict(Xt, **kw)
+            call(Xt)
             times.append(time.perf_counter() - t0)
         result[f"{label}_us_per_config"] = statistics.median(times) / args.n_test * 1e6
     print(json.dumps(result) if args.json else "\n".join(f"{k}: {v}" for k, v in result.items()))

@@ -8,6 +8,9 @@ from surrogate.models.dnn import DNNRegressor
 from surrogate.models.ensemble import DNNEnsemble
 
 FAST = {"hidden_layers": 2, "units": 8, "epochs": 3, "batch_size": 32, "num_threads": 1}
+# the ensemble runs its members as one float32 stack with the output scaler folded into the last layer
+# (surrogate.models.stacked): its predictions equal the members' own to a few float32 ulps (eps 1.2e-7)
+FLOAT32_RTOL = 2e-6
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +31,7 @@ def test_mean_prediction_is_the_mean_of_independently_seeded_members(fitted, dat
     X, _ = data
     assert len(fitted.members_) == 3 and len(set(fitted.member_seeds_)) == 3
     stack = np.stack([m.predict(X) for m in fitted.members_])
-    np.testing.assert_allclose(fitted.predict(X), stack.mean(axis=0))
+    np.testing.assert_allclose(fitted.predict(X), stack.mean(axis=0), rtol=FLOAT32_RTOL)
     assert not np.allclose(stack[0], stack[1])  # different seeds, different networks
 
 
@@ -37,7 +40,7 @@ def test_return_std_is_the_members_spread_per_output(fitted, data):
     mean, std = fitted.predict(X[:50], return_std=True)
     assert mean.shape == std.shape == (50, 3)
     stack = np.stack([m.predict(X[:50]) for m in fitted.members_])
-    np.testing.assert_allclose(std, stack.std(axis=0))
+    np.testing.assert_allclose(std, stack.std(axis=0), rtol=0, atol=FLOAT32_RTOL * np.abs(mean).max())
     assert (std > 0).all()
     one = DNNEnsemble(n_members=1, random_state=7, **FAST).fit(*data)
     assert (one.predict(X[:5], return_std=True)[1] == 0).all()
@@ -79,3 +82,36 @@ def test_the_ensemble_takes_every_dnn_parameter_plus_its_own():
     ens = {k: p.default for k, p in inspect.signature(DNNEnsemble.__init__).parameters.items() if k != "self"}
     assert set(ens) - set(dnn) == {"n_members", "n_jobs"} and set(dnn) <= set(ens)
     assert {k: ens[k] for k in dnn} == dnn
+
+
+def test_the_stacked_prediction_follows_changed_weights_and_survives_pickling(data):
+    import pickle
+
+    import torch
+
+    X, y = data
+    model = DNNEnsemble(n_members=2, random_state=3, **FAST).fit(X, y)
+    before = model.predict(X)
+    with torch.no_grad():
+        model.members_[0].network_.HL0.linear.weight.mul_(1.5)  # in place: the stacked copy must be rebuilt
+    after = model.predict(X)
+    stack = np.stack([m.predict(X) for m in model.members_])
+    np.testing.assert_allclose(after, stack.mean(axis=0), rtol=FLOAT32_RTOL)
+    assert not np.allclose(after, before)
+    model.fit_transfer(X[:100], y[:100], freeze=("HL0",), epochs=1)
+    np.testing.assert_allclose(model.predict(X), np.stack([m.predict(X) for m in model.members_]).mean(axis=0),
+                               rtol=FLOAT32_RTOL)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(model)).predict(X), model.predict(X))
+
+
+def test_stacked_inference_refuses_members_of_different_architectures(data):
+    from surrogate.models.stacked import StackedNetworks
+
+    X, y = data
+    a = DNNRegressor(random_state=0, **FAST).fit(X, y)
+    b = DNNRegressor(random_state=0, **{**FAST, "units": 4}).fit(X, y)
+    with pytest.raises(ValueError, match="layer shapes"):
+        StackedNetworks([a, b])
+    c = DNNRegressor(random_state=0, **FAST).fit(X[:200], y[:200])  # scalers fitted on other rows
+    with pytest.raises(ValueError, match="input scalers"):
+        StackedNetworks([a, c])

@@ -24,6 +24,7 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
 from surrogate.models.dnn import DNNRegressor, _seed_sequence
+from surrogate.models.stacked import StackedNetworks
 from surrogate.validation import check_X, check_X_y
 
 __all__ = ["DNNEnsemble"]
@@ -108,6 +109,7 @@ class DNNEnsemble(RegressorMixin, BaseEstimator):
         else:
             members = [_fit_member(params, s, X, y_fit) for s in seeds]
         self.members_ = list(members)
+        self.__dict__.pop("_stacked_cache", None)
         self.member_seeds_ = seeds
         self.n_features_in_ = X.shape[1]
         self.n_outputs_ = y2.shape[1]
@@ -126,6 +128,7 @@ class DNNEnsemble(RegressorMixin, BaseEstimator):
                  [int(c.generate_state(1)[0] >> 1) for c in _seed_sequence(random_state).spawn(len(self.members_))])
         for member, seed in zip(self.members_, seeds):
             member.fit_transfer(X, y, random_state=seed, **kwargs)
+        self.__dict__.pop("_stacked_cache", None)
         return self
 
     def predict(self, X, return_std: bool = False):
@@ -136,8 +139,30 @@ class DNNEnsemble(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self, "members_")
         X = check_X(X, self.n_features_in_)
-        stack = np.stack([m.predict(X) for m in self.members_])
-        mean = stack.mean(axis=0)
+        stack = self._member_predictions(X)
+        mean = stack.mean(axis=0, dtype=np.float64)
         if not return_std:
             return mean
-        return mean, stack.std(axis=0)
+        return mean, stack.std(axis=0, dtype=np.float64)
+
+    def _member_predictions(self, X: np.ndarray) -> np.ndarray:
+        """Every member's prediction [original units], shape (K, n, n_outputs) (1-D targets: (K, n)).
+
+        The networks run as one stack (``surrogate.models.stacked``), with the members' scalers and target
+        transform: each slice is that member's ``predict`` (float32 arithmetic; see that module).
+        """
+        members = self.members_
+        # the stack copies the weights: rebuilt when a member's network or any of its parameters changed
+        # (torch bumps a tensor's _version on every in-place change: optimiser steps, load_state_dict)
+        key = [(id(m.network_), tuple(p._version for p in m.network_.parameters())) for m in members]
+        stacked = self.__dict__.get("_stacked_cache")
+        if stacked is None or stacked[0] != key:
+            stacked = (key, StackedNetworks(members))
+            self.__dict__["_stacked_cache"] = stacked
+        stack = stacked[1](X)
+        return stack[..., 0] if self.y_ndim_ == 1 else stack
+
+    def __getstate__(self):
+        state = super().__getstate__()
+        state.pop("_stacked_cache", None)  # rebuilt on the first predict after unpickling
+        return state
