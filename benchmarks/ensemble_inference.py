@@ -6,7 +6,7 @@ The members are trained for one epoch on ``surrogate.synthetic.make_engine_like`
 not depend on the weights); the timing is the median of ``--repeats`` calls of ``predict`` on ``--n-test``
 configurations, on ``--threads`` torch threads.
 
-    PYTHONPATH=src python benchmarks/ensemble_inference.py --members 3 --units 128 --layers 3 --activation silu --json
+    PYTHONPATH=src python benchmarks/ensemble_inference.py --members 3 --units 48 --layers 3 --activation silu --threads 2 --json
     (experiment=accurate's ensemble)
 """
 
@@ -24,7 +24,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--members", type=int, default=3)
     ap.add_argument("--layers", type=int, default=3)
-    ap.add_argument("--units", type=int, default=128)
+    ap.add_argument("--units", type=int, default=48)
     ap.add_argument("--activation", default="silu", help="relu | tanh | silu | gelu (experiment=accurate: silu)")
     ap.add_argument("--n-test", type=int, default=96_000, help="configurations per predict call")
     ap.add_argument("--repeats", type=int, default=5)

@@ -139,11 +139,11 @@ class DNNEnsemble(RegressorMixin, BaseEstimator):
         """
         check_is_fitted(self, "members_")
         X = check_X(X, self.n_features_in_)
-        stack = self._member_predictions(X)
-        mean = stack.mean(axis=0, dtype=np.float64)
+        stack = self._member_predictions(X)  # float32: the networks' precision
+        mean = stack.mean(axis=0).astype(np.float64)
         if not return_std:
             return mean
-        return mean, stack.std(axis=0, dtype=np.float64)
+        return mean, stack.std(axis=0).astype(np.float64)
 
     def _member_predictions(self, X: np.ndarray) -> np.ndarray:
         """Every member's prediction [original units], shape (K, n, n_outputs) (1-D targets: (K, n)).

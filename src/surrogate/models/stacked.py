@@ -19,6 +19,9 @@ from surrogate.models.network import ACTIVATIONS
 
 __all__ = ["ROWS_PER_BLOCK", "StackedNetworks"]
 
+#: In-place versions of the activations (the block's pre-activation is not needed again).
+_IN_PLACE = {"relu": torch.relu_, "tanh": torch.tanh_, "silu": lambda h: torch.nn.functional.silu(h, inplace=True)}
+
 #: Rows per block: 2,048 rows x 128 float32 activations x 3 members = 3 MB, near a core's 2 MB L2.
 ROWS_PER_BLOCK = 2048
 
@@ -69,7 +72,7 @@ class StackedNetworks:
         x = torch.from_numpy(np.ascontiguousarray(X * self.x_scale + self.x_offset, dtype=np.float32))
         n = x.shape[0]
         out = torch.empty((self.n_members, n, self.weights_t[-1].shape[2]), dtype=torch.float32)
-        act = ACTIVATIONS[self.activation]
+        act = _IN_PLACE.get(self.activation, ACTIVATIONS[self.activation])
         last = len(self.weights_t) - 1
         with torch.inference_mode():
             for start in range(0, n, ROWS_PER_BLOCK):
