@@ -12,7 +12,8 @@
 #    most 1 us per configuration on this 2-core machine (2 torch threads, median of 3 alternated rounds).
 #    Mean validation MAPE [%] / us per configuration (2 threads; 1 thread): 3 x 128 0.390 / 2.06 (3.01);
 #    3 x 64 0.434 / 1.005 (1.33); 3 x 48 0.498 / 0.83 (1.20); 2 x 64 0.566 / 0.80 (1.07);
-#    3 x 32 0.619 / 0.48 (0.73); 2 x 48 0.651 / 0.64 (0.76). Chosen: 3 x 48.
+#    3 x 32 0.619 / 0.48 (0.73); 2 x 48 0.651 / 0.64 (0.76). Chosen: 3 x 48. After in-place activations
+#    and a float32 spread: 0.66 us (2 threads), 0.87 us (1 thread), medians of 3 rounds, 2026-12-15.
 # Its spread gives the intervals and the range flag of experiment=out_of_range.
 # Run: python -m experiments.run experiment=accurate  (from an empty data folder: simulation included,
 # sized to finish within 30 minutes on 2 cores; see docs/experiments.md)
