@@ -31,3 +31,20 @@ def test_smallest_size_within_one_percent():
                            index=pd.Index([1500, 3000, 6000], name="n_points"))
     assert report.smallest_size_within(by_size) == 6000
     assert report.smallest_size_within(by_size, 0.1) is None
+
+
+def test_failed_jobs_the_tables_do_not_show_are_named_with_their_error(tmp_path):
+    from mlflow.tracking import MlflowClient
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    client = MlflowClient(uri)
+    exp = client.create_experiment("compare_methods", artifact_location=str(tmp_path / "artifacts"))
+    for model, status, error in (("dnn", "FAILED", "an earlier failure"), ("dnn", "FINISHED", None),
+                                 ("etr", "FAILED", "killed: out of memory")):
+        run = client.create_run(exp, tags={"maltese.model": model, **({"error": error} if error else {})})
+        client.set_terminated(run.info.run_id, status=status)
+    (line, blank) = report._failed_lines("compare_methods", uri, shown={"dnn"})
+    assert line.startswith("Failed jobs, not in the tables: etr (run ") and "killed: out of memory" in line
+    assert "dnn" not in line and blank == ""
+    assert report._failed_lines("compare_methods", uri, shown={"dnn", "etr"}) == []
+    assert report._failed_lines("no_such_study", uri, shown=set()) == []

@@ -61,6 +61,26 @@ def smallest_size_within(by_size: pd.DataFrame, limit_percent: float = 1.0):
     return int(ok.index.min()) if len(ok) else None
 
 
+def _failed_lines(experiment: str, uri, shown) -> list[str]:
+    """A line naming the models of ``experiment`` whose jobs FAILED and that the tables do not show (no
+    finished run), each with its run and the error its run carries; nothing when there are none."""
+    try:
+        failed = analysis.runs(experiment, uri, status="FAILED")
+    except KeyError:
+        return []
+    if failed.empty or "model" not in failed:
+        return []
+    failed = failed[failed["model"].notna() & ~failed["model"].isin(set(shown))].drop_duplicates("model", keep="last")
+    if failed.empty:
+        return []
+    items = []
+    for _, row in failed.iterrows():
+        error = row.get("tags.error")
+        error = error if isinstance(error, str) and error else "no error recorded"
+        items.append(f"{row['model']} (run {row['run_id'][:8]}: {error})")
+    return [f"Failed jobs, not in the tables: {'; '.join(items)}.", ""]
+
+
 def _methods_section(uri) -> list[str]:
     runs = analysis.study_runs("compare_methods", uri)
     if runs.empty:
@@ -79,7 +99,7 @@ def _methods_section(uri) -> list[str]:
     times = analysis.timings(runs).drop_duplicates("model", keep="last").set_index("model")[["fit_time_s", "predict_time_s", "predict_time_us_per_config"]]
     out += ["Training and inference times (paper, DNN: ~1,000 s on a P100, 16 µs per configuration):", "",
             _markdown(times, 3), ""]
-    return out
+    return out + _failed_lines("compare_methods", uri, times.index)
 
 
 def _size_section(uri) -> list[str]:
@@ -183,7 +203,7 @@ def _transfer_section(uri) -> list[str]:
             "After adaptation (DNN: HL0-HL2 frozen, HL3-HL5 retrained on 1,500 points; others: retrained on "
             "train-data-1 + those points):", "", _markdown(after), "",
             f"Worst MAPE after adaptation: **{float(after.max().max()):.2f} %** (paper: within "
-            f"{PAPER['transfer_after_max']} %).", ""]
+            f"{PAPER['transfer_after_max']} %).", ""] + _failed_lines("transfer_learning", uri, after.index)
 
 
 def store_name(uri: str) -> str:
