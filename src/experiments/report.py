@@ -13,6 +13,7 @@ import math
 import pandas as pd
 
 from experiments import analysis
+from experiments.plots import PAPER_OUTPUTS
 
 __all__ = ["PAPER", "results_markdown", "smallest_size_within"]
 
@@ -123,8 +124,7 @@ def _accurate_section(uri) -> list[str]:
     runs = analysis.study_runs("accurate", uri)
     if runs.empty:
         return []
-    runs = runs.sort_values("start_time")
-    if "params.train.n_points" in runs:
+    if "params.train.n_points" in runs:  # runs come in start-time order (analysis.runs)
         runs = runs.groupby("params.train.n_points", sort=False).tail(1)
     out = ["## The accurate surrogate (`experiment=accurate`, beyond the paper)", "",
            "Targets: MAPE T_exh and torque <= 0.5 %, p_exh and CO <= 1 %, NO <= 3 %, r >= 0.995 on test_1a, 1b "
@@ -147,9 +147,8 @@ def _out_of_range_section(uri) -> list[str]:
     runs = analysis.study_runs("out_of_range", uri)
     if runs.empty:
         return []
-    row = runs.sort_values("start_time").iloc[-1]  # the latest
-    outputs = [o for o in ("exhaust_temperature_k", "exhaust_pressure_pa", "no_ppm", "co_ppm", "torque_nm")
-               if f"metrics.test_1a/mape/{o}" in row]
+    row = runs.iloc[-1]  # the latest: runs come in start-time order (analysis.runs)
+    outputs = [o for o in PAPER_OUTPUTS if f"metrics.test_1a/mape/{o}" in row]
     sets = [s for s in ("val", "test_1a", "test_1b", "test_1c", "test_2") if f"metrics.{s}/flagged_fraction" in row]
 
     def cell(key):
