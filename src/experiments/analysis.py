@@ -152,10 +152,12 @@ def sweep_runs(parent_run_id: str, tracking_uri: str | None = None) -> pd.DataFr
     return _frame(found).sort_values("start_time").reset_index(drop=True)
 
 
-def study_runs(experiment: str, tracking_uri: str | None = None, tags: dict | None = None) -> pd.DataFrame:
-    """Finished job runs of ``experiment``; an empty table (``runs`` columns) when the study does not exist."""
+def study_runs(experiment: str, tracking_uri: str | None = None, tags: dict | None = None,
+               status: str = "FINISHED") -> pd.DataFrame:
+    """Job runs of ``experiment`` with ``status`` (default: finished); an empty table (``runs`` columns) when
+    the study does not exist."""
     try:
-        return runs(experiment, tracking_uri, tags=tags, status="FINISHED")
+        return runs(experiment, tracking_uri, tags=tags, status=status)
     except KeyError:
         return pd.DataFrame(columns=_RUN_COLUMNS)
 

@@ -65,10 +65,7 @@ def smallest_size_within(by_size: pd.DataFrame, limit_percent: float = 1.0):
 def _failed_lines(experiment: str, uri, shown) -> list[str]:
     """A line naming the models of ``experiment`` whose jobs FAILED and that the tables do not show (no
     finished run), each with its run and the error its run carries; nothing when there are none."""
-    try:
-        failed = analysis.runs(experiment, uri, status="FAILED")
-    except KeyError:
-        return []
+    failed = analysis.study_runs(experiment, uri, status="FAILED")
     if failed.empty or "model" not in failed:
         return []
     failed = failed[failed["model"].notna() & ~failed["model"].isin(set(shown))].drop_duplicates("model", keep="last")
