@@ -40,6 +40,27 @@ def test_defaults_brake_the_engine_or_cut_fuel_when_the_demand_is_negative_above
     assert braking[above_idle].mean() >= 0.80
 
 
+def test_fuelled_overrun_at_closed_throttle_takes_the_latest_spark_and_brakes(default_udds):
+    from pmodes.drive.actuators import SPARK_LIMITS_DEG, fuelled_overrun, timing_command
+    from pmodes.drive.vehicles import engine_and_maps, vehicle_fuel
+
+    vehicle = drive.default_vehicle()
+    _, maps = engine_and_maps(vehicle, vehicle_fuel(vehicle))
+    rpm, load = np.array([1200.0, 1200.0, 1200.0, 1200.0]), np.array([0.0, 0.0, 0.3, 0.0])
+    overrun = fuelled_overrun(np.array([-10.0, -10.0, -10.0, 5.0]), np.array([False, True, False, False]), load)
+    assert overrun.tolist() == [True, False, False, False]  # cut-off, open throttle or a positive demand: not
+    spark = timing_command(maps, rpm, load, 2.0, overrun)
+    assert spark[0] == SPARK_LIMITS_DEG[0] + 2.0  # the swept offset still adds
+    assert np.allclose(spark[1:], timing_command(maps, rpm, load, 2.0)[1:])
+    # in the run: every fuelled negative-demand second at the closed-throttle pressure brakes the engine
+    s = default_udds
+    fuelled = ((s["torque_demand_nm"] < 0.0) & (s["fuel_cutoff"] == 0) & (s["load_fraction"] <= 0.0)
+               & (s["rpm"] > vehicle.idle_rpm + 1.0))
+    assert fuelled.sum() > 50
+    assert np.all(s["spark_advance_deg_btdc"][fuelled] == SPARK_LIMITS_DEG[0])
+    assert np.mean(s["brake_torque_nm"][fuelled] < 0.0) >= 0.9
+
+
 def test_defaults_hold_phi_at_one_in_fuelled_seconds_outside_enrichment(default_udds):
     s = default_udds
     # enrichment starts at u = 0.85; the map's phi target interpolates it from the grid point below, u = 0.75

@@ -13,6 +13,8 @@ What is fitted
     engines and drivelines (:data:`GRIDS`):
 
     - ``friction_factor``: :data:`pmodes.drive.calibration.FRICTION_FACTOR` (x Barnes-Moss);
+    - ``friction_specific_power_slope``: :data:`pmodes.drive.calibration.FRICTION_SPECIFIC_POWER_SLOPE`, the rise of
+      the friction factor with the engine's specific power (:func:`pmodes.drive.calibration.design_friction_factor`);
     - ``na_compression_ratio``, ``turbo_compression_ratio``: :data:`~pmodes.drive.calibration.NA_COMPRESSION_RATIO`,
       :data:`~pmodes.drive.calibration.TURBO_COMPRESSION_RATIO` (not the published ratios of the engine
       families of :func:`pmodes.drive.calibration.engine_family`, which are data, not fitted);
@@ -66,11 +68,12 @@ TARGETS = {"mean_error": 0.03, "median_abs_error": 0.08, "p90_abs_error": 0.15}
 BASE_DRIVELINE_EFFICIENCY = {"manual": 0.96, "automated_manual": 0.95, "automatic": 0.95, "cvt": 0.91}
 BASE_ECONOMY_SHIFT_FRACTIONS = (0.18, 0.55, 0.08, 0.30)
 MAX_DRIVELINE_EFFICIENCY = 0.98
-START = {"friction_factor": 0.55, "na_compression_ratio": 12.0, "turbo_compression_ratio": 10.0,
+START = {"friction_factor": 0.55, "friction_specific_power_slope": 0.0, "na_compression_ratio": 12.0, "turbo_compression_ratio": 10.0,
          "accessory_power_w": 400.0, "driveline_offset": 0.0, "shift_scale": 1.0, "cutoff_margin_rpm": 300.0,
          "cutoff_delay_s": 0.0}
 GRIDS = {
     "friction_factor": np.round(np.arange(0.30, 0.701, 0.05), 3),
+    "friction_specific_power_slope": np.round(np.arange(0.0, 1.501, 0.25), 3),
     # generic NA engines 11-12.5 (the 13-14 of the Atkinson families are their data, engine_family): 13.5 made the
     # generic SI engine more efficient at part load than a turbodiesel (tests/test_diesel_drive.py)
     "na_compression_ratio": np.round(np.arange(11.0, 12.51, 0.5), 2),
@@ -81,13 +84,14 @@ GRIDS = {
     "cutoff_margin_rpm": np.round(np.arange(300.0, 600.1, 100.0), 1),
     "cutoff_delay_s": np.array([0.0, 1.0, 2.0, 3.0]),
 }
-RECALIBRATES = ("friction_factor", "na_compression_ratio", "turbo_compression_ratio")
+RECALIBRATES = ("friction_factor", "friction_specific_power_slope", "na_compression_ratio", "turbo_compression_ratio")
 
 
 def code_values(p: dict) -> dict:
     """The constants as they go into the code for one parameter set."""
     return {
         "FRICTION_FACTOR": round(float(p["friction_factor"]), 3),
+        "FRICTION_SPECIFIC_POWER_SLOPE": round(float(p["friction_specific_power_slope"]), 3),
         "NA_COMPRESSION_RATIO": round(float(p["na_compression_ratio"]), 2),
         "TURBO_COMPRESSION_RATIO": round(float(p["turbo_compression_ratio"]), 2),
         "ACCESSORY_POWER_TEST_W": round(float(p["accessory_power_w"]), 1),
@@ -106,7 +110,7 @@ def constants(p: dict):
     from pmodes.vehicle import gearbox, vehicle
 
     values = code_values(p)
-    targets = {"FRICTION_FACTOR": calibration, "NA_COMPRESSION_RATIO": calibration,
+    targets = {"FRICTION_FACTOR": calibration, "FRICTION_SPECIFIC_POWER_SLOPE": calibration, "NA_COMPRESSION_RATIO": calibration,
                "TURBO_COMPRESSION_RATIO": calibration, "ACCESSORY_POWER_TEST_W": vehicle,
                "DRIVELINE_EFFICIENCY_CURRENT": vehicle, "ECONOMY_SHIFT_FRACTIONS": gearbox,
                "CUTOFF_REENTRY_MARGIN_RPM": gearbox, "CUTOFF_ENTRY_DELAY_S": gearbox}

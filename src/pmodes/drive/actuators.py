@@ -36,6 +36,15 @@ Timing
     Spark (SI) and start of injection (CI) are the map's base timing plus the swept offset
     (:func:`timing_command`); the calibration searches within :data:`SPARK_LIMITS_DEG` and
     :data:`CI_TIMING_LIMITS_DEG`.
+Overrun spark (SI)
+    In a fuelled second whose torque demand is negative at the closed-throttle pressure, the air path has
+    nothing left to take away, so a torque-structure ECU takes the rest through its fast (ignition) path: the
+    spark goes to the latest spark of the calibration, :data:`SPARK_LIMITS_DEG` [0] = 10 deg aTDC, plus the
+    swept offset (the least torque the fuelled engine gives). At 12 kPa and MBT spark the gross work about
+    equals pumping plus friction (gross IMEP 1.33 bar against PMEP 0.89 + FMEP 0.34 bar for the default 2 L
+    engine at 970 rpm), so the brake torque would sit near zero, positive with a low-friction engine; 36 deg
+    of retard takes 0.1-0.2 bar of gross IMEP away (-2 N m there, engine core), i.e. engine braking, and
+    heats the exhaust (+70 K). The fuel does not change (the air and the phi target do not).
 """
 
 from __future__ import annotations
@@ -45,7 +54,8 @@ import numpy as np
 from pmodes.drive.maps import MIN_INLET_PRESSURE_PA, EcuMaps
 from pmodes.drive.nominal import NOMINAL
 
-__all__ = ["boost_ratio", "inlet_pressure_command", "target_phi", "external_egr", "timing_command"]
+__all__ = ["boost_ratio", "inlet_pressure_command", "target_phi", "external_egr", "timing_command",
+           "fuelled_overrun"]
 
 ENRICHMENT_START_LOAD = 0.85
 FULL_LOAD_PHI = 1.10
@@ -104,11 +114,21 @@ def external_egr(load, internal_egr_fraction=None, combustion="si"):
     return np.minimum(hump, np.maximum(MAX_TOTAL_DILUTION - x_int, 0.0))
 
 
-def timing_command(maps: EcuMaps, rpm, load, offset_deg):
+def timing_command(maps: EcuMaps, rpm, load, offset_deg, overrun=None):
     """Spark advance (SI) or start of injection (CI) [deg BTDC]: the base map plus the swept offset, within
-    the engine core's limits (SI -30 to 70 deg; CI the calibration range widened by 10 deg late, 15 early)."""
+    the engine core's limits (SI -30 to 70 deg; CI the calibration range widened by 10 deg late, 15 early).
+    SI seconds where ``overrun`` (bool array) is True take the latest spark instead of the map's (module
+    docstring, "Overrun spark")."""
     base = maps.lookup("spark_advance_deg_btdc", rpm, load)
     if maps.combustion == "ci":
         low, high = CI_TIMING_LIMITS_DEG
         return np.clip(base + offset_deg, low - 10.0, high + 15.0)
+    if overrun is not None:
+        base = np.where(overrun, SPARK_LIMITS_DEG[0], base)
     return np.clip(base + offset_deg, -30.0, 70.0)
+
+
+def fuelled_overrun(torque_demand_nm, fuel_cutoff, load):
+    """Seconds of fuelled overrun at closed throttle: negative demand, no fuel cut-off, load 0 (bool array)."""
+    demand = np.nan_to_num(np.asarray(torque_demand_nm, dtype=float))
+    return (demand < 0.0) & ~np.asarray(fuel_cutoff, dtype=bool) & (np.asarray(load, dtype=float) <= 0.0)

@@ -35,9 +35,24 @@ Friction
     6,000 rpm). Barnes-Moss is the *total* friction of 1980s engines at wide-open throttle, i.e. it includes the WOT
     pumping loop and the engine-driven accessories; the drive model counts pumping from the cycle (PMEP) and the
     accessory load on the vehicle side, and current low-friction engines (roller followers, low-viscosity oil,
-    low-tension rings) are well below it. The factor is one global technology choice for every engine, not a
-    per-vehicle value; the engine core applies it itself (``EngineGeometry.friction_factor``, set by
-    :func:`engine_for`). Diesel engines: Chen-Flynn in the engine core (:mod:`pmodes.engine.friction`, constants for
+    low-tension rings) are well below it. The factor is one global technology choice, not a per-vehicle value;
+    the engine core applies it itself (``EngineGeometry.friction_factor``, set by :func:`engine_for`).
+Friction and specific output (:func:`design_friction_factor`)
+    An engine is built for its rated load: bearings, crank pins, pistons and rings are sized to the full-load
+    peak cylinder pressure, valve springs to the rated speed, and their friction at every operating point
+    rises with that sizing. With the rated speed the same for every row (:mod:`pmodes.vehicle.vehicle`), the
+    specific power P/V_d [kW/L] is the full-load BMEP of the design. The friction factor of a gasoline engine
+    is FRICTION_FACTOR x (1 + s (P/V_d - 80)/80), limited to 0.5-2 x FRICTION_FACTOR, with 80 kW/L the
+    median of the bundled gasoline rows (their range is 44-143 kW/L) and the slope s =
+    :data:`FRICTION_SPECIFIC_POWER_SLOPE` fitted on the calibration half (``tools/fit_fleet_constants.py``,
+    within 0-1.5). Its size is checked against Chen & Flynn's peak-pressure term (SAE 650733, C1 = 0.005 bar
+    of FMEP per bar of peak pressure): the engine core gives a full-load peak pressure of 72 bar for the
+    generic naturally aspirated 2 L engine and 147 bar for the 143 kW/L AMG M139 row (boost ratio 2.6; AMG
+    states > 158 bar), i.e. +0.38 bar of FMEP from C1, while s = 1 adds 0.79 x 0.52 = 0.41 bar at 1,500 rpm.
+    Why it was added: on the calibration half the error of the fitted model rose with the specific power
+    (correlation 0.51 on hot UDDS, 0.49 on HWFET; high-output engines too frugal, e.g. the AMG CLA 45 +23 %
+    and BMW M8 +20 % on hot UDDS). Rows without a specific power (:func:`engine_for` called without one)
+    get FRICTION_FACTOR, the 80 kW/L design. Diesel engines: Chen-Flynn in the engine core (:mod:`pmodes.engine.friction`, constants for
     current engines, :data:`CI_FRICTION_FACTOR` = 1).
 Calibration (:func:`calibrate`)
     The maps (:class:`pmodes.drive.maps.EcuMaps`) are made by running the engine core
@@ -98,12 +113,16 @@ from pmodes.engine.friction import barnes_moss_fmep_bar
 from pmodes.thermo.fuel import ISO_OCTANE, Fuel
 from pmodes.thermo.humidity import specific_humidity_kg_per_kg, water_mole_fraction
 
-__all__ = ["engine_for", "engine_family", "calibrate", "friction_mep_pa", "cache_key", "disk_cache_path",
+__all__ = ["engine_for", "engine_family", "design_friction_factor", "calibrate", "friction_mep_pa", "cache_key", "disk_cache_path",
            "EngineFamily", "ATKINSON_FAMILIES"]
 
 # fitted on the calibration half by tools/fit_fleet_constants.py (re-run it after a physics change)
 FRICTION_FACTOR = 0.4
 CI_FRICTION_FACTOR = 1.0
+# fitted on the calibration half by tools/fit_fleet_constants.py (re-run it after a physics change)
+FRICTION_SPECIFIC_POWER_SLOPE = 1.0
+FRICTION_REFERENCE_SPECIFIC_POWER_KW_PER_L = 80.0
+FRICTION_SPECIFIC_POWER_LIMITS = (0.5, 2.0)
 # fitted on the calibration half by tools/fit_fleet_constants.py (re-run it after a physics change)
 NA_COMPRESSION_RATIO = 12.5
 # fitted on the calibration half by tools/fit_fleet_constants.py (re-run it after a physics change)
@@ -152,6 +171,21 @@ def friction_mep_pa(rpm, friction_factor=None):
     return factor * _barnes_moss_fmep_bar(np.asarray(rpm, dtype=float)) * 1e5
 
 
+def design_friction_factor(specific_power_kw_per_l: float | None) -> float:
+    """Friction factor of a gasoline engine of a given specific power [kW/L] (module docstring, "Friction and
+    specific output"); FRICTION_FACTOR when the specific power is None."""
+    if specific_power_kw_per_l is None:
+        return FRICTION_FACTOR
+    specific_power = float(specific_power_kw_per_l)
+    if not (math.isfinite(specific_power) and specific_power > 0.0):
+        raise ValueError(f"specific_power_kw_per_l = {specific_power_kw_per_l!r} is not allowed: expected a "
+                         "positive rated power per litre [kW/L]")
+    reference = FRICTION_REFERENCE_SPECIFIC_POWER_KW_PER_L
+    scale = 1.0 + FRICTION_SPECIFIC_POWER_SLOPE * (specific_power - reference) / reference
+    low, high = FRICTION_SPECIFIC_POWER_LIMITS
+    return round(FRICTION_FACTOR * min(max(scale, low), high), 4)
+
+
 def engine_family(make: str, model_year: int | None, displacement_l: float, rated_power_kw: float,
                   turbocharged: bool) -> EngineFamily | None:
     """The :data:`ATKINSON_FAMILIES` entry a vehicle's engine belongs to, or None (module docstring)."""
@@ -166,11 +200,12 @@ def engine_family(make: str, model_year: int | None, displacement_l: float, rate
 
 
 def engine_for(displacement_l: float, n_cylinders: int, turbocharged: bool, combustion: str = "si",
-               family: EngineFamily | None = None) -> EngineGeometry:
+               family: EngineFamily | None = None, specific_power_kw_per_l: float | None = None) -> EngineGeometry:
     """The SI preset scaled to a displacement and cylinder count, with the compression ratio of a current
     engine of that kind (NA_COMPRESSION_RATIO or TURBO_COMPRESSION_RATIO), or of ``family`` (its compression
-    ratio and intake-valve closing); with ``combustion="ci"`` the diesel preset
-    (:data:`pmodes.engine.CI_2L_4CYL_CR`, its compression ratio) scaled the same way."""
+    ratio and intake-valve closing), and the friction factor of its specific power
+    (:func:`design_friction_factor`); with ``combustion="ci"`` the diesel preset
+    (:data:`pmodes.engine.CI_2L_4CYL_CR`, its compression ratio and friction) scaled the same way."""
     if combustion == "ci":
         engine = replace(CI_2L_4CYL_CR.scaled(float(displacement_l), int(n_cylinders)),
                          friction_factor=CI_FRICTION_FACTOR)
@@ -178,7 +213,8 @@ def engine_for(displacement_l: float, n_cylinders: int, turbocharged: bool, comb
     if combustion != "si":
         raise ValueError(f"combustion = {combustion!r} is not allowed: expected 'si' or 'ci'")
 
-    engine = replace(SI_2L_4CYL_PFI.scaled(float(displacement_l), int(n_cylinders)), friction_factor=FRICTION_FACTOR)
+    engine = replace(SI_2L_4CYL_PFI.scaled(float(displacement_l), int(n_cylinders)),
+                     friction_factor=design_friction_factor(specific_power_kw_per_l))
     if turbocharged:
         return replace(engine, compression_ratio=TURBO_COMPRESSION_RATIO, name=engine.name + "-turbo")
     if family is not None:

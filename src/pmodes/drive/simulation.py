@@ -63,7 +63,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pmodes.drive.actuators import external_egr, inlet_pressure_command, timing_command
+from pmodes.drive.actuators import external_egr, fuelled_overrun, inlet_pressure_command, timing_command
 from pmodes.drive.air import charge_temperature_k, ecu_trapped_air_mass_kg, trapped_air_mass_kg
 from pmodes.drive.calibration import friction_mep_pa
 from pmodes.drive.columns import DIESEL_OUTPUT_COLUMNS, ENGINE_OUTPUT_COLUMNS
@@ -520,7 +520,9 @@ def _engine_inputs(points, charge, engine, maps, settings, coolant_k) -> dict:
         "internal_egr_fraction": settings.internal_egr_fraction,  # swept (valve timing)
         "external_egr_fraction": charge.external_egr_fraction,  # the ECU's map
         "inlet_pressure_pa": charge.inlet_pressure_pa, "inlet_temperature_k": charge.inlet_temperature_k,
-        timing_name: timing_command(maps, points.rpm, charge.load, offset),
+        timing_name: timing_command(maps, points.rpm, charge.load, offset,
+                                    None if ci else fuelled_overrun(points.torque_demand_nm, points.fuel_cutoff,
+                                                                    charge.load)),
         "compression_ratio": engine.compression_ratio if settings.compression_ratio is None
         else settings.compression_ratio,
         "wall_temperature_k": wall_temperature_k(engine, points.rpm, charge.load, coolant_k,

@@ -17,7 +17,8 @@ Engine and fuel
     iso-octane. Turbocharged gasoline rows (``Vehicle.is_turbocharged``, inferred from the specific power
     when the row does not say) get a boost map sized to the rated power (:func:`engine_and_maps`). A
     naturally aspirated row of a known Atkinson/Miller engine family gets that family's compression ratio
-    and late intake-valve closing (:func:`pmodes.drive.calibration.engine_family`).
+    and late intake-valve closing (:func:`pmodes.drive.calibration.engine_family`). A gasoline engine's
+    friction rises with its specific power (:func:`pmodes.drive.calibration.design_friction_factor`).
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ def engine_and_maps(vehicle: Vehicle, fuel: Fuel) -> tuple[EngineGeometry, EcuMa
         vehicle.make, vehicle.model_year, vehicle.engine_displacement_l, vehicle.engine_max_power_kw,
         vehicle.is_turbocharged)
     engine = engine_for(vehicle.engine_displacement_l, vehicle.engine_cylinders, vehicle.is_turbocharged, combustion,
-                        family)
+                        family, specific_power_kw_per_l=vehicle.engine_specific_power_kw_per_l)
     maps = calibrate(engine, fuel, vehicle.is_turbocharged,
                      vehicle.engine_max_power_kw if vehicle.is_turbocharged else None)
     return engine, maps
