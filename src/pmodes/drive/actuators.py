@@ -42,9 +42,10 @@ Overrun spark (SI)
     spark goes to the latest spark of the calibration, :data:`SPARK_LIMITS_DEG` [0] = 10 deg aTDC, plus the
     swept offset (the least torque the fuelled engine gives). At 12 kPa and MBT spark the gross work about
     equals pumping plus friction (gross IMEP 1.33 bar against PMEP 0.89 + FMEP 0.34 bar for the default 2 L
-    engine at 970 rpm), so the brake torque would sit near zero, positive with a low-friction engine; 36 deg
-    of retard takes 0.1-0.2 bar of gross IMEP away (-2 N m there, engine core), i.e. engine braking, and
-    heats the exhaust (+70 K). The fuel does not change (the air and the phi target do not).
+    engine at 970 rpm: +1.6 N m), so the brake torque would sit near zero, positive with a low-friction
+    engine; 30-40 deg of retard takes 0.13-0.31 bar of gross IMEP away (-0.6 to -3.3 N m there, engine core),
+    i.e. engine braking, and heats the exhaust (+60-85 K). The fuel does not change (the air and the phi target
+    do not).
 """
 
 from __future__ import annotations

@@ -36,7 +36,9 @@ Friction
     pumping loop and the engine-driven accessories; the drive model counts pumping from the cycle (PMEP) and the
     accessory load on the vehicle side, and current low-friction engines (roller followers, low-viscosity oil,
     low-tension rings) are well below it. The factor is one global technology choice, not a per-vehicle value;
-    the engine core applies it itself (``EngineGeometry.friction_factor``, set by :func:`engine_for`).
+    the engine core applies it itself (``EngineGeometry.friction_factor``, set by :func:`engine_for`). Diesel
+    engines: Chen-Flynn in the engine core (:mod:`pmodes.engine.friction`, constants for current engines,
+    :data:`CI_FRICTION_FACTOR` = 1).
 Friction and specific output (:func:`design_friction_factor`)
     An engine is built for its rated load: bearings, crank pins, pistons and rings are sized to the full-load
     peak cylinder pressure, valve springs to the rated speed, and their friction at every operating point
@@ -52,8 +54,7 @@ Friction and specific output (:func:`design_friction_factor`)
     Why it was added: on the calibration half the error of the fitted model rose with the specific power
     (correlation 0.51 on hot UDDS, 0.49 on HWFET; high-output engines too frugal, e.g. the AMG CLA 45 +23 %
     and BMW M8 +20 % on hot UDDS). Rows without a specific power (:func:`engine_for` called without one)
-    get FRICTION_FACTOR, the 80 kW/L design. Diesel engines: Chen-Flynn in the engine core (:mod:`pmodes.engine.friction`, constants for
-    current engines, :data:`CI_FRICTION_FACTOR` = 1).
+    get FRICTION_FACTOR, the 80 kW/L design; diesel engines keep Chen-Flynn.
 Calibration (:func:`calibrate`)
     The maps (:class:`pmodes.drive.maps.EcuMaps`) are made by running the engine core
     (:func:`pmodes.engine.simulate`) on the (speed, load) grid of :mod:`pmodes.drive.maps` at the nominal
@@ -113,14 +114,15 @@ from pmodes.engine.friction import barnes_moss_fmep_bar
 from pmodes.thermo.fuel import ISO_OCTANE, Fuel
 from pmodes.thermo.humidity import specific_humidity_kg_per_kg, water_mole_fraction
 
-__all__ = ["engine_for", "engine_family", "design_friction_factor", "calibrate", "friction_mep_pa", "cache_key", "disk_cache_path",
-           "EngineFamily", "ATKINSON_FAMILIES"]
+__all__ = ["engine_for", "engine_family", "design_friction_factor", "calibrate", "friction_mep_pa", "cache_key",
+           "disk_cache_path", "EngineFamily", "ATKINSON_FAMILIES"]
 
 # fitted on the calibration half by tools/fit_fleet_constants.py (re-run it after a physics change)
 FRICTION_FACTOR = 0.4
 CI_FRICTION_FACTOR = 1.0
 # fitted on the calibration half by tools/fit_fleet_constants.py (re-run it after a physics change)
 FRICTION_SPECIFIC_POWER_SLOPE = 1.0
+#: Not fitted: the median specific power of the bundled gasoline rows [kW/L] and the limits of the scale.
 FRICTION_REFERENCE_SPECIFIC_POWER_KW_PER_L = 80.0
 FRICTION_SPECIFIC_POWER_LIMITS = (0.5, 2.0)
 # fitted on the calibration half by tools/fit_fleet_constants.py (re-run it after a physics change)
