@@ -15,11 +15,9 @@ import pytest
 from pmodes.drive import calibration
 from pmodes.drive.calibration import design_friction_factor, engine_for
 from pmodes.drive.vehicles import engine_and_maps
-from pmodes.engine.friction import barnes_moss_fmep_bar
+from pmodes.engine.friction import CHEN_FLYNN_C1, barnes_moss_fmep_bar
 from pmodes.thermo.fuel import ISO_OCTANE, N_DODECANE
 from pmodes.vehicle import load_vehicle
-
-CHEN_FLYNN_C1_BAR_PER_BAR = 0.005
 
 
 def test_the_reference_design_and_a_row_without_specific_power_get_the_fitted_factor():
@@ -65,7 +63,7 @@ def test_the_fitted_slope_is_the_size_of_chen_flynns_peak_pressure_term():
     p_na, kw_na = full_load_peak_pressure_bar("epa22_EN4T1M_c1_7a9e45")  # Civic 2.0 NA, 59 kW/L
     p_amg, kw_amg = full_load_peak_pressure_bar("epa22_C118E20DETC-Z2219_c0_742bbd")
     assert 60.0 < p_na < 90.0 and 130.0 < p_amg < 170.0  # AMG states > 158 bar for the M139
-    chen_flynn_bar = CHEN_FLYNN_C1_BAR_PER_BAR * (p_amg - p_na)
+    chen_flynn_bar = CHEN_FLYNN_C1 * (p_amg - p_na)  # bar of FMEP per bar of peak pressure
     # the friction the fitted slope adds between the two designs, at 1,500 rpm
     model_bar = (design_friction_factor(kw_amg) - design_friction_factor(kw_na)) * barnes_moss_fmep_bar(1500.0)
     assert 0.5 * chen_flynn_bar <= model_bar <= 2.0 * chen_flynn_bar

@@ -68,8 +68,8 @@ TARGETS = {"mean_error": 0.03, "median_abs_error": 0.08, "p90_abs_error": 0.15}
 BASE_DRIVELINE_EFFICIENCY = {"manual": 0.96, "automated_manual": 0.95, "automatic": 0.95, "cvt": 0.91}
 BASE_ECONOMY_SHIFT_FRACTIONS = (0.18, 0.55, 0.08, 0.30)
 MAX_DRIVELINE_EFFICIENCY = 0.98
-START = {"friction_factor": 0.55, "friction_specific_power_slope": 0.0, "na_compression_ratio": 12.0, "turbo_compression_ratio": 10.0,
-         "accessory_power_w": 400.0, "driveline_offset": 0.0, "shift_scale": 1.0, "cutoff_margin_rpm": 300.0,
+START = {"friction_factor": 0.55, "friction_specific_power_slope": 0.0, "na_compression_ratio": 12.0,
+         "turbo_compression_ratio": 10.0, "accessory_power_w": 400.0, "driveline_offset": 0.0, "shift_scale": 1.0, "cutoff_margin_rpm": 300.0,
          "cutoff_delay_s": 0.0}
 GRIDS = {
     "friction_factor": np.round(np.arange(0.30, 0.701, 0.05), 3),
@@ -110,8 +110,8 @@ def constants(p: dict):
     from pmodes.vehicle import gearbox, vehicle
 
     values = code_values(p)
-    targets = {"FRICTION_FACTOR": calibration, "FRICTION_SPECIFIC_POWER_SLOPE": calibration, "NA_COMPRESSION_RATIO": calibration,
-               "TURBO_COMPRESSION_RATIO": calibration, "ACCESSORY_POWER_TEST_W": vehicle,
+    targets = {"FRICTION_FACTOR": calibration, "FRICTION_SPECIFIC_POWER_SLOPE": calibration,
+               "NA_COMPRESSION_RATIO": calibration, "TURBO_COMPRESSION_RATIO": calibration, "ACCESSORY_POWER_TEST_W": vehicle,
                "DRIVELINE_EFFICIENCY_CURRENT": vehicle, "ECONOMY_SHIFT_FRACTIONS": gearbox,
                "CUTOFF_REENTRY_MARGIN_RPM": gearbox, "CUTOFF_ENTRY_DELAY_S": gearbox}
     saved = {name: getattr(module, name) for name, module in targets.items()}
